@@ -1,0 +1,3 @@
+from plmd_cli.cli.app import main
+
+main()
