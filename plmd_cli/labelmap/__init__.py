@@ -1,0 +1,40 @@
+"""Palettes, label grids, map tensors and visual label maps (numpy only)."""
+
+from plmd_cli.labelmap.convert import (
+    UnmatchedColorsError,
+    labels_from_parts,
+    labels_to_rgb,
+    labels_to_tensor,
+    obstacle_rgb,
+    observed_mask,
+    remap_labels,
+    rgb_to_labels,
+    semantic_rgb,
+    tensor_to_labels,
+)
+from plmd_cli.labelmap.io import (
+    read_image_rgb,
+    read_label_map,
+    read_map_tensor,
+    write_label_map,
+    write_map_tensor,
+)
+from plmd_cli.labelmap.palette import (
+    CATEGORY_BASE,
+    DEFAULT_PALETTE,
+    FREE,
+    OBSTACLE,
+    UNKNOWN,
+    Palette,
+    list_palettes,
+    load_palette,
+    palette_from_dict,
+)
+
+__all__ = [
+    "CATEGORY_BASE", "DEFAULT_PALETTE", "FREE", "OBSTACLE", "UNKNOWN", "Palette",
+    "UnmatchedColorsError", "labels_from_parts", "labels_to_rgb", "labels_to_tensor",
+    "list_palettes", "load_palette", "obstacle_rgb", "observed_mask", "palette_from_dict",
+    "read_image_rgb", "read_label_map", "read_map_tensor", "remap_labels", "rgb_to_labels",
+    "semantic_rgb", "tensor_to_labels", "write_label_map", "write_map_tensor",
+]
