@@ -12,7 +12,6 @@ import os
 import sys
 from typing import Annotated
 
-import click
 import typer
 
 from plmd_cli import __version__
@@ -59,16 +58,9 @@ def _fail(message: str, code: int) -> None:
 def main(argv: list[str] | None = None) -> None:
     debug = os.environ.get("PLMD_DEBUG") == "1"
     try:
-        build_app()(args=argv, standalone_mode=False, prog_name="plmd")
-    except click.exceptions.Exit as e:  # --help, --version, typer.Exit
-        sys.exit(e.exit_code)
-    except click.exceptions.Abort:
-        _fail("aborted.", 130)
-    except click.ClickException as e:  # usage errors: bad option, missing argument
-        if debug:
-            raise
-        e.show(file=sys.stderr)
-        sys.exit(e.exit_code if e.exit_code else 2)
+        # Standalone mode: typer prints usage errors itself and exits with 2; everything a
+        # command raises reaches the handlers below.
+        build_app()(args=argv, prog_name="plmd")
     except PlmdError as e:
         if debug:
             raise
