@@ -1,0 +1,178 @@
+"""Frontier-based exploration (FBE, Yamauchi 1997) on the semantic mapper's map.
+
+Every `replan_every` steps (or when the goal is reached or becomes unreachable) the long-term
+goal becomes the frontier cell with the smallest geodesic distance from the agent, ignoring cells
+closer than `min_goal_distance_m`: the ring of floor right around the agent is below the camera's
+view and fills in as soon as the agent moves, so chasing it wastes steps. The FMM planner then
+walks towards the goal one short-term goal at a time. Bumps are written into a collision map that
+the planner treats as obstacles, and repeated bumps trigger a short random turn.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from plmd_cli.mapping.frontier import frontier_mask
+from plmd_cli.mapping.mapper import SemanticMapper
+from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, action_towards, known_window
+from plmd_cli.world.types import Action, AgentSpec, Observation, Pose
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    replan_every: int = 10
+    min_goal_distance_m: float = 1.0
+    min_frontier_size: int = 3
+    collision_block_cells: int = 2  # depth of the blocked patch written in front of a bump
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+
+class FrontierExplorer:
+    """Chooses actions for FBE. Call `act(obs)` after `mapper.update(obs)`."""
+
+    def __init__(self, mapper: SemanticMapper, agent: AgentSpec | None = None,
+                 config: ExploreConfig | None = None, seed: int = 0) -> None:
+        self.mapper = mapper
+        self.agent = agent or AgentSpec()
+        self.config = config or ExploreConfig()
+        self.planner = FMMPlanner(self.config.planner)
+        self.rng = np.random.default_rng(seed)
+        self.blocked = np.zeros(mapper.grid.shape, dtype=bool)
+        self.goal: tuple[int, int] | None = None
+        self._since_plan = 0
+        self._last_action: Action | None = None
+        self._bumps = 0
+        self._recovery: list[Action] = []
+
+    def reset(self) -> None:
+        self.blocked[:] = False
+        self.goal = None
+        self._since_plan = 0
+        self._last_action = None
+        self._bumps = 0
+        self._recovery = []
+
+    # -------------------------------------------------------------------------------------
+    def act(self, obs: Observation) -> Action:
+        pose = obs.pose
+        if self._last_action == Action.MOVE_FORWARD and obs.collided:
+            self._mark_collision(pose)
+            self._bumps += 1
+            if self._bumps >= 3 and not self._recovery:
+                turn = Action.TURN_LEFT if self.rng.random() < 0.5 else Action.TURN_RIGHT
+                self._recovery = [turn] * int(self.rng.integers(2, 5)) + [Action.MOVE_FORWARD]
+                self.goal = None
+        elif self._last_action == Action.MOVE_FORWARD:
+            self._bumps = 0
+        if self._recovery:
+            return self._remember(self._recovery.pop(0))
+
+        agent_rc = self.mapper.grid.world_to_cell(pose.x, pose.y)
+        m = self.mapper
+        obstacle, explored = m.obstacle, m.explored
+        win = known_window(explored | obstacle, [agent_rc] + ([self.goal] if self.goal else []),
+                           self.config.planner.window_margin_cells)
+        a_rc = (agent_rc[0] - win.r0, agent_rc[1] - win.c0)
+        trav = self.planner.traversible(win.crop(obstacle), win.crop(self.blocked), a_rc)
+
+        self._since_plan += 1
+        if self.goal is None or self._since_plan >= self.config.replan_every:
+            self.goal = self._choose_goal(win, trav, a_rc, win.crop(explored), win.crop(obstacle))
+            self._since_plan = 0
+        for _attempt in range(2):
+            if self.goal is None:
+                return self._remember(Action.TURN_LEFT)  # nothing known to explore: look around
+            g = np.zeros(trav.shape, dtype=bool)
+            gr, gc = self.goal[0] - win.r0, self.goal[1] - win.c0
+            if not (0 <= gr < g.shape[0] and 0 <= gc < g.shape[1]):
+                self.goal = None
+                continue
+            g[gr, gc] = True
+            dist = self.planner.distance_to(trav, g)
+            stg, reached = self.planner.short_term_goal(dist, a_rc)
+            if reached or stg == a_rc:
+                # reached, or the goal turned out unreachable: pick a new one now
+                self.goal = self._choose_goal(win, trav, a_rc, win.crop(explored), win.crop(obstacle))
+                self._since_plan = 0
+                continue
+            tx, ty = m.grid.cell_to_world(stg[0] + win.r0, stg[1] + win.c0)
+            return self._remember(self._towards_world(pose, tx, ty))
+        return self._remember(Action.TURN_LEFT)
+
+    # -------------------------------------------------------------------------------------
+    def _towards_world(self, pose: Pose, tx: float, ty: float) -> Action:
+        # action_towards works in (row, col) = (y, x) coordinates
+        return action_towards((pose.y, pose.x), pose.heading, (ty, tx), self.agent.turn_deg)
+
+    def _remember(self, a: Action) -> Action:
+        self._last_action = a
+        return a
+
+    def _choose_goal(self, win, trav, a_rc, explored, obstacle) -> tuple[int, int] | None:
+        front = frontier_mask(explored, obstacle) & trav
+        if self.config.min_frontier_size > 1:
+            from scipy import ndimage
+
+            lab, n = ndimage.label(front, structure=np.ones((3, 3), dtype=bool))
+            if n:
+                sizes = np.bincount(lab.ravel())
+                sizes[0] = 0
+                front = sizes[lab] >= self.config.min_frontier_size
+        if not front.any():
+            return None
+        src = np.zeros(trav.shape, dtype=bool)
+        src[a_rc] = True
+        dist = self.planner.distance_to(trav, src)
+        d = np.where(front, dist, np.inf)
+        if not np.isfinite(d).any():
+            return None
+        min_cells = self.config.min_goal_distance_m / self.mapper.grid.resolution_m
+        far = np.where(d >= min_cells, d, np.inf)
+        pick = far if np.isfinite(far).any() else d
+        k = int(np.argmin(pick))
+        r, c = divmod(k, pick.shape[1])
+        return (r + win.r0, c + win.c0)
+
+    def _mark_collision(self, pose: Pose) -> None:
+        """Block a small patch just in front of the agent, where the bump happened."""
+        res = self.mapper.grid.resolution_m
+        ahead = self.agent.radius_m + res
+        half_w = max(1, int(round(self.agent.radius_m / res)))
+        c, s = math.cos(pose.heading), math.sin(pose.heading)
+        for depth in range(self.config.collision_block_cells):
+            for lat in range(-half_w, half_w + 1):
+                fx = ahead + depth * res
+                ly = lat * res
+                x = pose.x + fx * c - ly * s
+                y = pose.y + fx * s + ly * c
+                r, col = self.mapper.grid.world_to_cell(x, y)
+                if self.mapper.grid.in_bounds(r, col):
+                    self.blocked[r, col] = True
+
+
+def explored_fraction(mapper: SemanticMapper, navigable: np.ndarray) -> float:
+    """Share of the scene's navigable cells that the map has explored (same grid)."""
+    nav = np.asarray(navigable, dtype=bool)
+    total = int(nav.sum())
+    return float((mapper.explored & nav).sum() / total) if total else 0.0
+
+
+def run_exploration(sim, scene, start: Pose, steps: int, mapper: SemanticMapper,
+                    explorer: FrontierExplorer,
+                    on_step: Callable[[int, SemanticMapper, Observation], None] | None = None) -> Observation:
+    """Reset, then `steps` FBE actions; `on_step(t, mapper, obs)` after each map update (t = 1..steps)."""
+    obs = sim.reset(scene, start)
+    mapper.reset(obs.pose)
+    explorer.reset()
+    mapper.update(obs)
+    for t in range(1, steps + 1):
+        action = explorer.act(obs)
+        obs = sim.step(action)
+        mapper.update(obs)
+        if on_step is not None:
+            on_step(t, mapper, obs)
+    return obs

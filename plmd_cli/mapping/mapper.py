@@ -1,0 +1,206 @@
+"""SemExp-style semantic mapper: depth + semantic frames -> geocentric map tensor (n+4, H, W).
+
+Pipeline per step (Chaplot et al. 2020, "Object Goal Navigation using Goal-Oriented Semantic
+Exploration"), vectorised with numpy:
+
+1. depth -> point cloud in the camera frame with the pinhole focal length (W/2)/tan(hfov/2)
+   (depth is planar z-depth, as habitat and the embedded simulator render it);
+2. camera height + elevation (tilt) transform -> points in an egocentric, gravity-aligned frame
+   (forward, left, up) with z measured from the floor;
+3. height bins of `height_bin_m` (5 cm): a point counts as an obstacle when its bin lies in the
+   obstacle band (25-85 cm by default); every valid point (including the floor in view) marks its
+   cell explored; semantic channels count category points from the same band;
+4. the egocentric points are rotated by the heading and translated by the position into the
+   geocentric grid. SemExp rotates a rasterised egocentric patch with an affine grid sample; we
+   rotate the points before rasterising, which is the same transform without the resampling blur;
+5. element-wise max fusion with the running map (once seen, an obstacle stays).
+
+The map lives on a fixed `GridSpec` in world coordinates, so a map built in a scene lines up with
+the scene's own top-down labels. `grid_centered_on` gives SemExp's agent-centred 24 m map instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from plmd_cli.core.grid import GridSpec
+from plmd_cli.world.types import Observation, Pose, SensorSpec
+
+
+@dataclass(frozen=True)
+class MapperConfig:
+    obstacle_min_m: float = 0.25  # obstacle band (SemExp: 25 cm .. agent height)
+    obstacle_max_m: float = 0.85
+    height_bin_m: float = 0.05  # points are binned in 5 cm slabs before the band test
+    obstacle_min_points: int = 1  # SemExp map_pred_threshold = 1 point per cell
+    explored_min_points: int = 1  # SemExp exp_pred_threshold = 1
+    category_min_points: int = 3  # SemExp cat_pred_threshold is 5 on 160x120 frames; 3 keeps cups
+    agent_radius_m: float = 0.18  # the agent's footprint is explored free space
+    max_range_m: float | None = None  # default: sensor.max_depth_m
+
+
+def grid_centered_on(pose: Pose, size_cells: int = 480, resolution_m: float = 0.05) -> GridSpec:
+    """SemExp's convention: a square map with the agent's start in the centre."""
+    half = size_cells * resolution_m / 2.0
+    return GridSpec(size_cells, size_cells, resolution_m, pose.x - half, pose.y - half)
+
+
+def camera_points(depth: np.ndarray, sensor: SensorSpec, elevation: float) -> tuple[np.ndarray, np.ndarray]:
+    """Valid depth pixels -> (N, 3) points (forward, left, up-from-floor) and their flat pixel index.
+
+    Camera frame: optical axis forward, image rows grow downwards, columns to the right.
+    Elevation (radians, positive up) rotates the camera about its left axis.
+    """
+    h, w = depth.shape
+    f = (w / 2.0) / math.tan(math.radians(sensor.hfov_deg) / 2.0)
+    cx, cy = (w - 1) / 2.0, (h - 1) / 2.0
+    flat = depth.reshape(-1)
+    idx = np.flatnonzero((flat > 0) & np.isfinite(flat))
+    d = flat[idx].astype(np.float64)
+    v, u = np.divmod(idx, w)
+    fwd_c = d
+    left_c = -(u - cx) * d / f
+    up_c = (cy - v) * d / f
+    ce, se = math.cos(elevation), math.sin(elevation)
+    fwd = fwd_c * ce - up_c * se
+    up = fwd_c * se + up_c * ce
+    pts = np.stack([fwd, left_c, up + sensor.camera_height_m], axis=1)
+    return pts, idx
+
+
+class SemanticMapper:
+    """Builds the paper's MapState M_t (n semantic, obstacle, explored, current pos, past pos).
+
+    `category_map[k]` maps scene category index k (what Observation.semantic holds) to a palette
+    category index (the semantic channel); -1 drops that category.
+    """
+
+    def __init__(
+        self,
+        grid: GridSpec,
+        n_categories: int,
+        sensor: SensorSpec | None = None,
+        category_map: list[int] | None = None,
+        config: MapperConfig | None = None,
+    ) -> None:
+        self.grid = grid
+        self.n = int(n_categories)
+        self.sensor = sensor or SensorSpec()
+        self.config = config or MapperConfig()
+        if category_map is None:
+            category_map = list(range(self.n))
+        lut = np.asarray(category_map, dtype=np.int64)
+        if lut.size and (lut.max() >= self.n or lut.min() < -1):
+            raise ValueError(f"category_map entries must lie in [-1, {self.n - 1}]")
+        self._lut = lut
+        self.map_tensor = np.zeros((self.n + 4, grid.height, grid.width), dtype=np.float32)
+        self.pose: Pose | None = None
+        self.steps = 0
+
+    # channel indices
+    @property
+    def OBSTACLE(self) -> int:
+        return self.n
+
+    @property
+    def EXPLORED(self) -> int:
+        return self.n + 1
+
+    @property
+    def CURRENT(self) -> int:
+        return self.n + 2
+
+    @property
+    def PAST(self) -> int:
+        return self.n + 3
+
+    def reset(self, pose: Pose) -> None:
+        self.map_tensor[:] = 0.0
+        self.steps = 0
+        self._mark_agent(pose)
+
+    def update(self, obs: Observation) -> np.ndarray:
+        """Fuse one observation into the map; returns the map tensor (a view, do not keep)."""
+        self.steps += 1
+        pose = obs.pose
+        cfg = self.config
+        pts, pix = camera_points(obs.depth, self.sensor, pose.elevation)
+        max_range = cfg.max_range_m if cfg.max_range_m is not None else self.sensor.max_depth_m
+        keep = np.hypot(pts[:, 0], pts[:, 1]) <= max_range + 1e-6
+        pts, pix = pts[keep], pix[keep]
+
+        # egocentric (forward, left) -> world (x, y): rotate by heading, translate by position
+        c, s = math.cos(pose.heading), math.sin(pose.heading)
+        wx = pose.x + pts[:, 0] * c - pts[:, 1] * s
+        wy = pose.y + pts[:, 0] * s + pts[:, 1] * c
+        rows, cols = self.grid.world_to_cell(wx, wy)
+        inb = self.grid.in_bounds(rows, cols)
+        rows, cols, z, pix = rows[inb], cols[inb], pts[inb, 2], pix[inb]
+        cell = rows * self.grid.width + cols
+        ncell = self.grid.height * self.grid.width
+
+        # 5 cm height bins; a bin belongs to the band when its centre does
+        zbin_centre = (np.floor(z / cfg.height_bin_m) + 0.5) * cfg.height_bin_m
+        band = (zbin_centre >= cfg.obstacle_min_m) & (zbin_centre <= cfg.obstacle_max_m)
+
+        explored = np.bincount(cell, minlength=ncell) >= cfg.explored_min_points
+        obstacle = np.bincount(cell[band], minlength=ncell) >= cfg.obstacle_min_points
+        m = self.map_tensor
+        hw = self.grid.shape
+        np.maximum(m[self.EXPLORED], explored.reshape(hw), out=m[self.EXPLORED])
+        np.maximum(m[self.OBSTACLE], obstacle.reshape(hw), out=m[self.OBSTACLE])
+
+        if self.n and self._lut.size:
+            sem = obs.semantic.reshape(-1)[pix[band]].astype(np.int64)
+            bc = cell[band]
+            ok = (sem >= 0) & (sem < self._lut.size)
+            ch = self._lut[sem[ok]]
+            bc = bc[ok]
+            good = ch >= 0
+            ch, bc = ch[good], bc[good]
+            if ch.size:
+                counts = np.bincount(ch * ncell + bc, minlength=self.n * ncell).reshape(self.n, *hw)
+                np.maximum(m[: self.n], counts >= cfg.category_min_points, out=m[: self.n])
+
+        self._mark_agent(pose)
+        return m
+
+    def _mark_agent(self, pose: Pose) -> None:
+        """Current position (a footprint disc), past positions, and the footprint as explored free."""
+        self.pose = pose
+        m = self.map_tensor
+        r, c = self.grid.world_to_cell(pose.x, pose.y)
+        rad = max(1, int(round(self.config.agent_radius_m / self.grid.resolution_m)))
+        r0, r1 = max(0, r - rad), min(self.grid.height, r + rad + 1)
+        c0, c1 = max(0, c - rad), min(self.grid.width, c + rad + 1)
+        m[self.CURRENT] = 0.0
+        if r0 >= r1 or c0 >= c1:
+            return
+        rr, cc = np.ogrid[r0:r1, c0:c1]
+        disc = (rr - r) ** 2 + (cc - c) ** 2 <= rad * rad
+        m[self.CURRENT, r0:r1, c0:c1][disc] = 1.0
+        m[self.EXPLORED, r0:r1, c0:c1][disc] = 1.0
+        if self.grid.in_bounds(r, c):
+            m[self.PAST, r, c] = 1.0
+
+    # read-outs ----------------------------------------------------------------------------
+    @property
+    def obstacle(self) -> np.ndarray:
+        return self.map_tensor[self.OBSTACLE] > 0.5
+
+    @property
+    def explored(self) -> np.ndarray:
+        return self.map_tensor[self.EXPLORED] > 0.5
+
+    def agent_cell(self) -> tuple[int, int]:
+        assert self.pose is not None, "call reset() first"
+        return self.grid.world_to_cell(self.pose.x, self.pose.y)
+
+    def labels(self) -> np.ndarray:
+        """The label grid (0 unknown, 1 free, 2 obstacle, 3+k category k)."""
+        from plmd_cli.labelmap import tensor_to_labels
+
+        return tensor_to_labels(self.map_tensor)

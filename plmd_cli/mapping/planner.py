@@ -1,0 +1,135 @@
+"""Fast Marching planner on the dilated obstacle map (scikit-fmm), SemExp style.
+
+Unknown cells count as traversable (optimistic planning, as in SemExp); obstacles are dilated by
+the agent's radius; cells where the agent bumped into something are blocked. The geodesic distance
+field to the goal gives a short-term goal: the cell with the lowest distance on a disc of
+`step_cells` around the agent (SemExp's 5-cell ring), and the action turns towards it or steps.
+
+For speed every field is computed on a window around the known part of the map, not the whole
+480 x 480 grid: unknown space far outside what was seen never lies on a shortest path worth taking.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import skfmm
+from scipy import ndimage
+
+from plmd_cli.world.types import Action
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    obstacle_dilation_cells: int = 3  # SemExp dilates with disk(3) at 5 cm: ~ the 18 cm agent radius
+    step_cells: int = 5  # short-term goal ring radius (one 25 cm forward step)
+    window_margin_cells: int = 20
+    goal_reached_cells: float = 2.0
+
+
+def disk(radius: int) -> np.ndarray:
+    r = int(radius)
+    yy, xx = np.ogrid[-r : r + 1, -r : r + 1]
+    return (yy * yy + xx * xx) <= r * r
+
+
+@dataclass
+class Window:
+    """A rectangle [r0:r1, c0:c1] of the full grid."""
+
+    r0: int
+    r1: int
+    c0: int
+    c1: int
+
+    def crop(self, a: np.ndarray) -> np.ndarray:
+        return a[self.r0 : self.r1, self.c0 : self.c1]
+
+
+def known_window(known: np.ndarray, extra: list[tuple[int, int]], margin: int) -> Window:
+    rows = np.flatnonzero(known.any(axis=1))
+    cols = np.flatnonzero(known.any(axis=0))
+    pts_r = [r for r, _ in extra]
+    pts_c = [c for _, c in extra]
+    if rows.size:
+        pts_r += [int(rows[0]), int(rows[-1])]
+        pts_c += [int(cols[0]), int(cols[-1])]
+    h, w = known.shape
+    return Window(
+        max(0, min(pts_r) - margin), min(h, max(pts_r) + margin + 1),
+        max(0, min(pts_c) - margin), min(w, max(pts_c) + margin + 1),
+    )
+
+
+def geodesic_distance(traversible: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    """Geodesic distance in cells from `sources` through `traversible`; inf where unreachable."""
+    if not sources.any():
+        return np.full(traversible.shape, np.inf)
+    phi = np.ma.MaskedArray(np.ones(traversible.shape), mask=~(traversible | sources))
+    phi[sources] = 0.0
+    try:
+        d = skfmm.distance(phi, dx=1.0)
+    except ValueError:  # no zero contour inside the unmasked region
+        return np.full(traversible.shape, np.inf)
+    out = np.ma.filled(d.astype(np.float64), np.inf)
+    out[sources] = 0.0
+    return out
+
+
+class FMMPlanner:
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config or PlannerConfig()
+        self._selem = disk(self.config.obstacle_dilation_cells)
+
+    def traversible(self, obstacle: np.ndarray, blocked: np.ndarray | None, agent_rc: tuple[int, int]) -> np.ndarray:
+        trav = ~ndimage.binary_dilation(obstacle, structure=self._selem)
+        if blocked is not None:
+            trav &= ~blocked
+        # the agent is standing here, so its own neighbourhood is free whatever the map says
+        r, c = agent_rc
+        rad = 1
+        trav[max(0, r - rad) : r + rad + 1, max(0, c - rad) : c + rad + 1] = True
+        return trav
+
+    def distance_to(self, trav: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return geodesic_distance(trav, goal)
+
+    def short_term_goal(self, dist: np.ndarray, agent_rc: tuple[int, int]) -> tuple[tuple[int, int], bool]:
+        """(stg cell, reached). The stg is the lowest-distance cell within `step_cells` of the agent."""
+        r, c = agent_rc
+        s = self.config.step_cells
+        h, w = dist.shape
+        if not (0 <= r < h and 0 <= c < w):
+            return agent_rc, False
+        if dist[r, c] <= self.config.goal_reached_cells:
+            return agent_rc, True
+        r0, r1, c0, c1 = max(0, r - s), min(h, r + s + 1), max(0, c - s), min(w, c + s + 1)
+        patch = dist[r0:r1, c0:c1].copy()
+        yy, xx = np.ogrid[r0 - r : r1 - r, c0 - c : c1 - c]
+        patch[(yy * yy + xx * xx) > s * s] = np.inf
+        k = int(np.argmin(patch))
+        if not np.isfinite(patch.flat[k]):
+            return agent_rc, False
+        pr, pc = divmod(k, patch.shape[1])
+        return (r0 + pr, c0 + pc), False
+
+
+def action_towards(agent_rc: tuple[int, int], heading: float, target_rc: tuple[float, float], turn_deg: float) -> Action:
+    """Turn until the target is within half a turn of the heading, then step forward.
+
+    Rows grow with y and columns with x, so atan2(drow, dcol) is the world angle.
+    """
+    dr = target_rc[0] - agent_rc[0]
+    dc = target_rc[1] - agent_rc[1]
+    if dr == 0 and dc == 0:
+        return Action.TURN_LEFT
+    rel = math.atan2(dr, dc) - heading
+    rel = (rel + math.pi) % (2 * math.pi) - math.pi
+    half = math.radians(turn_deg) / 2.0
+    if rel > half:
+        return Action.TURN_LEFT
+    if rel < -half:
+        return Action.TURN_RIGHT
+    return Action.MOVE_FORWARD
