@@ -1,0 +1,16 @@
+"""Goal localization: HDBSCAN clusters of the goal's pixels in a (predicted) label map, ranked."""
+
+from plmd_cli.localize.cluster import (
+    ClusterWeights,
+    GoalCandidate,
+    LocalizationResult,
+    LocalizeConfig,
+    goal_pixel_mask,
+    localize,
+    localize_goal,
+)
+
+__all__ = [
+    "ClusterWeights", "GoalCandidate", "LocalizationResult", "LocalizeConfig",
+    "goal_pixel_mask", "localize", "localize_goal",
+]

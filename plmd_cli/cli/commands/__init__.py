@@ -7,4 +7,5 @@ command works end to end: the CLI never shows a command that is a stub.
 COMMAND_MODULES: list[str] = [
     "palette",
     "maps",
+    "localize",
 ]
