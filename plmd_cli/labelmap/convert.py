@@ -114,13 +114,21 @@ def obstacle_rgb(labels: np.ndarray, palette: Palette) -> np.ndarray:
 
 
 def rgb_to_labels(
-    rgb: np.ndarray, palette: Palette, tolerance: float | None = None, snap: bool = False
+    rgb: np.ndarray,
+    palette: Palette,
+    tolerance: float | None = None,
+    snap: bool = False,
+    repair_radius: int = 0,
 ) -> np.ndarray:
     """Decode an RGB visual label map by snapping each pixel to the nearest palette colour.
 
     Pixels farther than `tolerance` (default: just under half the palette's closest pair)
     from every colour are reported with an UnmatchedColorsError instead of silently guessed;
     `snap=True` assigns them to the nearest colour anyway.
+
+    `repair_radius > 0` is for lossy (JPEG) input: an unmatched pixel takes the label of a
+    matched neighbour within that radius whose colour is closest in luma-weighted YCbCr
+    (JPEG keeps luma at full resolution and smears chroma across block edges).
     """
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
@@ -134,13 +142,54 @@ def rgb_to_labels(
     dist = np.linalg.norm(uniq_rgb[:, None, :] - colors[None].astype(np.float64), axis=-1)
     nearest = dist.argmin(axis=1)
     ok = dist[np.arange(len(uniq)), nearest] <= tol
-    if not snap and not ok.all():
-        bad_pixels = ~ok[inverse]
+    labels = color_labels[nearest][inverse].reshape(packed.shape).astype(np.int16)
+    if ok.all() or snap:
+        return labels
+    bad = ~ok[inverse].reshape(packed.shape)
+    if repair_radius > 0:
+        bad = _repair_from_neighbours(rgb, labels, bad, palette, repair_radius)
+    if bad.any():
+        bad_pixels = bad.ravel()
         idx = np.flatnonzero(bad_pixels)
         h, w = packed.shape
         examples = [(int(i // w), int(i % w), tuple(int(v) for v in rgb.reshape(-1, 3)[i])) for i in idx[:3]]
         raise UnmatchedColorsError(int(bad_pixels.sum()), int(packed.size), examples, palette.name)
-    return color_labels[nearest][inverse].reshape(packed.shape).astype(np.int16)
+    return labels
+
+
+def _luma_weighted_ycbcr(rgb: np.ndarray) -> np.ndarray:
+    rgb = np.asarray(rgb, dtype=np.float64)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    y = 0.299 * r + 0.587 * g + 0.114 * b
+    cb = -0.1687 * r - 0.3313 * g + 0.5 * b
+    cr = 0.5 * r - 0.4187 * g - 0.0813 * b
+    return np.stack([2.0 * y, cb, cr], axis=-1)
+
+
+def _repair_from_neighbours(
+    rgb: np.ndarray, labels: np.ndarray, bad: np.ndarray, palette: Palette, radius: int
+) -> np.ndarray:
+    """Fill unmatched pixels in place from matched neighbours; returns what is still unmatched."""
+    lut = _luma_weighted_ycbcr(palette.label_colors())
+    trusted = np.where(bad, -1, labels)
+    padded = np.pad(trusted, radius, constant_values=-1)
+    rows, cols = np.nonzero(bad)
+    pixel = _luma_weighted_ycbcr(rgb[rows, cols])
+    best = np.full(len(rows), np.inf)
+    best_label = np.full(len(rows), -1, dtype=np.int16)
+    for dr in range(-radius, radius + 1):
+        for dc in range(-radius, radius + 1):
+            cand = padded[rows + radius + dr, cols + radius + dc]
+            dist = np.linalg.norm(pixel - lut[np.maximum(cand, 0)], axis=-1)
+            dist[cand < 0] = np.inf
+            better = dist < best
+            best[better] = dist[better]
+            best_label[better] = cand[better]
+    fixed = best_label >= 0
+    labels[rows[fixed], cols[fixed]] = best_label[fixed]
+    still = np.zeros_like(bad)
+    still[rows[~fixed], cols[~fixed]] = True
+    return still
 
 
 def labels_from_parts(sem_rgb: np.ndarray, obs_rgb: np.ndarray, palette: Palette, snap: bool = False) -> np.ndarray:

@@ -24,6 +24,7 @@ from plmd_cli.labelmap.convert import (
 from plmd_cli.labelmap.palette import Palette
 
 TENSOR_SUFFIXES = (".npy", ".npz")
+LOSSY_SUFFIXES = (".jpg", ".jpeg")
 
 
 def read_image_rgb(path: str | os.PathLike) -> np.ndarray:
@@ -72,8 +73,9 @@ def read_label_map(
     if path.suffix.lower() in TENSOR_SUFFIXES:
         return tensor_to_labels(read_map_tensor(path, palette))
     rgb = read_image_rgb(path)
+    lossy = path.suffix.lower() in LOSSY_SUFFIXES
     try:
-        return rgb_to_labels(rgb, palette, tolerance=tolerance, snap=snap)
+        return rgb_to_labels(rgb, palette, tolerance=tolerance, snap=snap, repair_radius=1 if lossy else 0)
     except UnmatchedColorsError as e:
         raise PlmdError(f"{path}: {e}") from None
 
