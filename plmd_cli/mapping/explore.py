@@ -27,6 +27,9 @@ class ExploreConfig:
     replan_every: int = 10
     min_goal_distance_m: float = 1.0
     min_frontier_size: int = 3
+    max_goal_steps: int = 80  # give up on a goal not reached in this many steps
+    retire_radius_m: float = 0.75
+    max_hole_cells: int = 25  # unknown pockets up to 25 cells (1/16 m^2) are not frontiers
     collision_block_cells: int = 2  # depth of the blocked patch written in front of a bump
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -42,7 +45,9 @@ class FrontierExplorer:
         self.planner = FMMPlanner(self.config.planner)
         self.rng = np.random.default_rng(seed)
         self.blocked = np.zeros(mapper.grid.shape, dtype=bool)
+        self.retired = np.zeros(mapper.grid.shape, dtype=bool)  # frontier cells not to chase again
         self.goal: tuple[int, int] | None = None
+        self._goal_age = 0
         self._since_plan = 0
         self._last_action: Action | None = None
         self._bumps = 0
@@ -50,7 +55,9 @@ class FrontierExplorer:
 
     def reset(self) -> None:
         self.blocked[:] = False
+        self.retired[:] = False
         self.goal = None
+        self._goal_age = 0
         self._since_plan = 0
         self._last_action = None
         self._bumps = 0
@@ -80,28 +87,59 @@ class FrontierExplorer:
         trav = self.planner.traversible(win.crop(obstacle), win.crop(self.blocked), a_rc)
 
         self._since_plan += 1
+        self._goal_age += 1
+        ctx = (win, trav, a_rc, win.crop(explored), win.crop(obstacle))
+        if self.goal is not None and self._goal_age > self.config.max_goal_steps:
+            self._retire_goal(self.config.retire_radius_m)  # taking too long: try elsewhere
         if self.goal is None or self._since_plan >= self.config.replan_every:
-            self.goal = self._choose_goal(win, trav, a_rc, win.crop(explored), win.crop(obstacle))
             self._since_plan = 0
-        for _attempt in range(2):
+            front = self._frontier_cells(*ctx)
+            keep = False
+            if self.goal is not None:
+                gr, gc = self.goal[0] - win.r0, self.goal[1] - win.c0
+                keep = 0 <= gr < front.shape[0] and 0 <= gc < front.shape[1] and bool(front[gr, gc])
+            if not keep:
+                self._set_goal(self._choose_goal(win, trav, a_rc, front))
+        for _attempt in range(3):
             if self.goal is None:
                 return self._remember(Action.TURN_LEFT)  # nothing known to explore: look around
             g = np.zeros(trav.shape, dtype=bool)
             gr, gc = self.goal[0] - win.r0, self.goal[1] - win.c0
             if not (0 <= gr < g.shape[0] and 0 <= gc < g.shape[1]):
-                self.goal = None
+                self._retire_goal(0.0)
                 continue
             g[gr, gc] = True
             dist = self.planner.distance_to(trav, g)
             stg, reached = self.planner.short_term_goal(dist, a_rc)
             if reached or stg == a_rc:
-                # reached, or the goal turned out unreachable: pick a new one now
-                self.goal = self._choose_goal(win, trav, a_rc, win.crop(explored), win.crop(obstacle))
+                # Reached: the unknown beside it sits in the camera's blind zone right now and is
+                # seen later from further away, so retire the whole neighbourhood. Unreachable:
+                # retire just the cell. Then pick a new goal at once.
+                self._retire_goal(self.config.retire_radius_m if reached else 0.0)
+                self._set_goal(self._choose_goal(win, trav, a_rc, self._frontier_cells(*ctx)))
                 self._since_plan = 0
                 continue
             tx, ty = m.grid.cell_to_world(stg[0] + win.r0, stg[1] + win.c0)
             return self._remember(self._towards_world(pose, tx, ty))
         return self._remember(Action.TURN_LEFT)
+
+    def _set_goal(self, goal: tuple[int, int] | None) -> None:
+        if goal != self.goal:
+            self._goal_age = 0
+        self.goal = goal
+
+    def _retire_goal(self, radius_m: float) -> None:
+        if self.goal is None:
+            return
+        r, c = self.goal
+        rad = int(round(radius_m / self.mapper.grid.resolution_m))
+        h, w = self.retired.shape
+        r0, r1, c0, c1 = max(0, r - rad), min(h, r + rad + 1), max(0, c - rad), min(w, c + rad + 1)
+        if r0 < r1 and c0 < c1:
+            yy, xx = np.ogrid[r0 - r : r1 - r, c0 - c : c1 - c]
+            self.retired[r0:r1, c0:c1] |= (yy * yy + xx * xx) <= rad * rad
+        self.goal = None
+        self._goal_age = 0
 
     # -------------------------------------------------------------------------------------
     def _towards_world(self, pose: Pose, tx: float, ty: float) -> Action:
@@ -112,8 +150,8 @@ class FrontierExplorer:
         self._last_action = a
         return a
 
-    def _choose_goal(self, win, trav, a_rc, explored, obstacle) -> tuple[int, int] | None:
-        front = frontier_mask(explored, obstacle) & trav
+    def _frontier_cells(self, win, trav, a_rc, explored, obstacle) -> np.ndarray:
+        front = frontier_mask(explored, obstacle, self.config.max_hole_cells) & trav & ~win.crop(self.retired)
         if self.config.min_frontier_size > 1:
             from scipy import ndimage
 
@@ -122,6 +160,9 @@ class FrontierExplorer:
                 sizes = np.bincount(lab.ravel())
                 sizes[0] = 0
                 front = sizes[lab] >= self.config.min_frontier_size
+        return front
+
+    def _choose_goal(self, win, trav, a_rc, front) -> tuple[int, int] | None:
         if not front.any():
             return None
         src = np.zeros(trav.shape, dtype=bool)

@@ -40,6 +40,12 @@ class MapperConfig:
     category_min_points: int = 3  # SemExp cat_pred_threshold is 5 on 160x120 frames; 3 keeps cups
     agent_radius_m: float = 0.18  # the agent's footprint is explored free space
     max_range_m: float | None = None  # default: sensor.max_depth_m
+    # Far floor is sampled sparsely (at 4 m, consecutive image rows land ~20 cm apart on the floor),
+    # which leaves stripes of unknown inside seen rooms. Two floor hits in consecutive rows of one
+    # column bound a visible strip of the same floor plane, so the cells between them are explored.
+    fill_floor_gaps: bool = True
+    floor_max_m: float = 0.1  # a point this low counts as floor
+    floor_gap_max_m: float = 1.0  # never bridge larger gaps (occlusion edges, doorways)
 
 
 def grid_centered_on(pose: Pose, size_cells: int = 480, resolution_m: float = 0.05) -> GridSpec:
@@ -147,6 +153,8 @@ class SemanticMapper:
         band = (zbin_centre >= cfg.obstacle_min_m) & (zbin_centre <= cfg.obstacle_max_m)
 
         explored = np.bincount(cell, minlength=ncell) >= cfg.explored_min_points
+        if cfg.fill_floor_gaps:
+            explored.reshape(-1)[self._floor_gap_cells(obs.depth.shape, pix, wx[inb], wy[inb], z)] = True
         obstacle = np.bincount(cell[band], minlength=ncell) >= cfg.obstacle_min_points
         m = self.map_tensor
         hw = self.grid.shape
@@ -167,6 +175,31 @@ class SemanticMapper:
 
         self._mark_agent(pose)
         return m
+
+    def _floor_gap_cells(self, shape, pix, wx, wy, z) -> np.ndarray:
+        """Flat cell indices on the straight floor segments between vertically adjacent floor hits."""
+        cfg = self.config
+        h, w = shape
+        floor = z <= cfg.floor_max_m
+        img_x = np.full(h * w, np.nan)
+        img_y = np.full(h * w, np.nan)
+        img_x[pix[floor]] = wx[floor]
+        img_y[pix[floor]] = wy[floor]
+        img_x, img_y = img_x.reshape(h, w), img_y.reshape(h, w)
+        x0, y0, x1, y1 = img_x[:-1], img_y[:-1], img_x[1:], img_y[1:]
+        gap = np.hypot(x1 - x0, y1 - y0)
+        ok = np.isfinite(gap) & (gap > self.grid.resolution_m) & (gap <= cfg.floor_gap_max_m)
+        if not ok.any():
+            return np.zeros(0, dtype=np.int64)
+        x0, y0, x1, y1, gap = x0[ok], y0[ok], x1[ok], y1[ok], gap[ok]
+        n_max = int(np.ceil(cfg.floor_gap_max_m / (self.grid.resolution_m / 2)))
+        t = (np.arange(1, n_max) / n_max)[None, :]
+        keep = (t * gap[:, None]) < gap[:, None]  # all samples lie strictly inside the segment
+        sx = (x0[:, None] + t * (x1 - x0)[:, None])[keep]
+        sy = (y0[:, None] + t * (y1 - y0)[:, None])[keep]
+        rows, cols = self.grid.world_to_cell(sx, sy)
+        inb = self.grid.in_bounds(rows, cols)
+        return rows[inb] * self.grid.width + cols[inb]
 
     def _mark_agent(self, pose: Pose) -> None:
         """Current position (a footprint disc), past positions, and the footprint as explored free."""

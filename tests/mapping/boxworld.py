@@ -60,3 +60,54 @@ def render(pose: Pose, room: tuple[float, float, float, float], boxes: list[Box]
         rgb=np.zeros((h, w, 3), np.uint8), depth=depth.astype(np.float32), semantic=sem,
         instance=np.zeros((h, w), np.int32), pose=pose, true_pose=pose,
     )
+
+
+class BoxSim:
+    """Simulator protocol over `render`: discrete actions, disc-vs-box collisions."""
+
+    def __init__(self, room, boxes, sensor: SensorSpec = SensorSpec(), agent=None):
+        from plmd_cli.world.types import AgentSpec
+
+        self.room, self.boxes, self.sensor = room, boxes, sensor
+        self.agent = agent or AgentSpec()
+        self.pose = None
+
+    def _free(self, x: float, y: float) -> bool:
+        r = self.agent.radius_m
+        xa, ya, xb, yb = self.room
+        if not (xa + r <= x <= xb - r and ya + r <= y <= yb - r):
+            return False
+        for b in self.boxes:
+            if b.z1 < 0.2:  # low enough to step over in this toy world
+                continue
+            nx, ny = min(max(x, b.x0), b.x1), min(max(y, b.y0), b.y1)
+            if (nx - x) ** 2 + (ny - y) ** 2 < r * r:
+                return False
+        return True
+
+    def _obs(self, collided=False):
+        o = render(self.pose, self.room, self.boxes, self.sensor)
+        o.collided = collided
+        return o
+
+    def reset(self, scene, start: Pose):
+        self.pose = start
+        return self._obs()
+
+    def step(self, action):
+        from plmd_cli.world.types import Action
+
+        a = Action(action)
+        p = self.pose
+        turn = math.radians(self.agent.turn_deg)
+        if a == Action.TURN_LEFT:
+            self.pose = Pose(p.x, p.y, p.heading + turn, p.elevation)
+        elif a == Action.TURN_RIGHT:
+            self.pose = Pose(p.x, p.y, p.heading - turn, p.elevation)
+        elif a == Action.MOVE_FORWARD:
+            nx = p.x + self.agent.forward_step_m * math.cos(p.heading)
+            ny = p.y + self.agent.forward_step_m * math.sin(p.heading)
+            if not self._free(nx, ny):
+                return self._obs(collided=True)
+            self.pose = Pose(nx, ny, p.heading, p.elevation)
+        return self._obs()
