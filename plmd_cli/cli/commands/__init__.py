@@ -8,4 +8,5 @@ COMMAND_MODULES: list[str] = [
     "palette",
     "maps",
     "localize",
+    "evaluate",
 ]

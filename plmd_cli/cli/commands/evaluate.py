@@ -1,0 +1,94 @@
+"""`plmd evaluate --data DATA [--checkpoint CKPT]`: map quality on held-out pairs vs baselines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+from plmd_cli.core.errors import PlmdError
+
+
+def _variants(text: str | None) -> tuple[str, ...]:
+    if not text:
+        return ()
+    return tuple(v.strip() for v in text.split(",") if v.strip())
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("evaluate")
+    def evaluate_cmd(
+        data: Annotated[Path, typer.Option("--data", help="Dataset folder written by plmd collect.")],
+        checkpoint: Annotated[
+            Optional[Path], typer.Option("--checkpoint", help="Model folder from plmd train; omit to score baselines only.")
+        ] = None,
+        split: Annotated[str, typer.Option("--split", help="Which split to score.")] = "val",
+        variants: Annotated[
+            Optional[str],
+            typer.Option("--variants", help="Comma list of plmd, unknown, free, nn_top1, nn_top5_oracle (default: all available)."),
+        ] = None,
+        limit: Annotated[Optional[int], typer.Option("--limit", min=1, help="Score only the first N pairs.")] = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,
+        steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Sampling steps (default: the checkpoint's T).")] = None,
+        sampler: Annotated[str, typer.Option("--sampler", help="Reverse process: sde or ode.")] = "sde",
+        metres_per_pixel: Annotated[
+            Optional[float], typer.Option("--metres-per-pixel", help="Map scale for the 1 m goal hit (default: from dataset.json).")
+        ] = None,
+        retrieval_pool: Annotated[int, typer.Option("--retrieval-pool", min=1, help="Max TRAIN targets searched by nn baselines.")] = 1000,
+        examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
+        seed: SeedOpt = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Score completions on unknown cells (PSNR, obstacle IoU, semantic mIoU, boundary F1, goal hits)."""
+        from plmd_cli.report.evaluate import METRIC_KEYS, EvaluateConfig, evaluate
+
+        if metres_per_pixel is not None and not metres_per_pixel > 0:
+            raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
+        if sampler not in ("sde", "ode"):
+            raise PlmdError(f"--sampler must be sde or ode, got '{sampler}'.")
+        if checkpoint is not None and not checkpoint.exists():
+            raise PlmdError(f"checkpoint {checkpoint} does not exist; train one with plmd train.")
+        cfg = EvaluateConfig(
+            data=str(data),
+            checkpoint=str(checkpoint) if checkpoint else None,
+            split=split,
+            variants=_variants(variants),
+            limit=limit,
+            steps=steps,
+            sampler=sampler,
+            seed=seed,
+            metres_per_pixel=metres_per_pixel,
+            retrieval_pool=retrieval_pool,
+            examples=examples,
+        )
+        cfg.resolved_variants()  # reject bad --variants before touching the data
+        out_dir = out or Path("runs") / f"eval-{data.resolve().name}-{split}"
+
+        doc = evaluate(cfg, out_dir, progress=progress)  # the bar is on stderr, so --json stays clean
+
+        summary = {k: v for k, v in doc.items() if k != "records"}
+        summary["out"] = str(out_dir)
+        summary["evaluation"] = str(out_dir / "evaluation.json")
+
+        def human() -> None:
+            from rich.table import Table
+
+            refs = doc["dataset"]["references"]
+            table = Table(title=f"{doc['dataset']['pairs']} {split} pairs, unknown cells "
+                          f"(reference: {refs['truth']} truth, {refs['target']} target)")
+            table.add_column("variant")
+            for k in METRIC_KEYS:
+                table.add_column(k.replace("_", " "), justify="right")
+            table.add_column("goal hit", justify="right")
+            for v, agg in doc["aggregate"].items():
+                cells = ["-" if agg[k] is None else f"{agg[k]:.3f}" for k in METRIC_KEYS]
+                hit = "-" if agg["goal_hit_rate"] is None else f"{agg['goal_hit_rate']:.2f} ({agg['goal_trials']})"
+                table.add_row(v, *cells, hit)
+            console.print(table)
+            rate = doc["timing"]["pairs_per_s"]
+            console.print(f"{rate:.2f} pairs/s" if rate else "all pairs were already scored (resumed)")
+            console.print(f"wrote {out_dir / 'evaluation.json'}" + (f" and {doc['grid']}" if doc.get("grid") else ""))
+
+        emit(summary, json_output, human)

@@ -1,0 +1,382 @@
+"""Map-quality evaluation of completions against the true layout, beside simple baselines.
+
+For every pair of a split: the input (masked map), the reference (the scene's true layout `truth`
+when the dataset has it, else the explored `target`), and one prediction per variant:
+
+- plmd            the completion model (needs a checkpoint)
+- unknown         unknown cells left unknown (the input itself): the floor
+- free            unknown cells filled as free space
+- nn_top1         nearest-neighbour retrieval of a TRAIN target using only the observed region
+                  (fraction of observed cells whose label differs), pasted into the unknown cells
+- nn_top5_oracle  of the 5 nearest TRAIN targets, the one with the best unknown-region PSNR
+                  (an upper bound for retrieval, as in the paper's memorization check, Table 5)
+
+Scored region: cells unknown in the input that the reference knows (a cell the reference never
+saw cannot be judged). Metrics: see report/metrics.py. Goal hit rate: for each goal category
+(default the HM3D ObjectNav six) that the reference holds but the input does not show, the best
+localization candidate on the prediction must lie within 1 m of a reference cell of the category;
+no candidate counts as a miss.
+
+Outputs in the run folder: config.json, pairs.jsonl (one record per pair, appended, so an
+interrupted run resumes), evaluation.json (config, aggregates, per-pair records; for `report`),
+examples/ (PNG predictions of the first few pairs) and grid.png.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
+from plmd_cli.localize import LocalizeConfig, localize
+from plmd_cli.report.dataset import Dataset, open_dataset
+from plmd_cli.report.metrics import BOUNDARY_TOLERANCE, finite_psnr, goal_hit, map_metrics, psnr
+
+BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
+ALL_VARIANTS = ("plmd",) + BASELINES
+METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1")
+OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
+EVALUATION_FORMAT = "plmd-evaluation"
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    data: str
+    checkpoint: str | None = None
+    split: str = "val"
+    variants: tuple[str, ...] = ()  # () = plmd (when a checkpoint is given) + every baseline
+    limit: int | None = None
+    steps: int | None = None  # sampling steps (None: the checkpoint's T)
+    sampler: str = "sde"
+    seed: int = 0
+    goals: tuple[str, ...] = OBJECTNAV_GOALS
+    hit_radius_m: float = 1.0
+    metres_per_pixel: float | None = None  # None: from dataset.json, else 0.05
+    boundary_tolerance: int = BOUNDARY_TOLERANCE
+    retrieval_pool: int = 1000  # at most this many distinct TRAIN targets (seeded subsample)
+    retrieval_k: int = 5
+    min_cluster_size: int = 10
+    examples: int = 4  # pairs drawn in grid.png
+
+    def resolved_variants(self) -> tuple[str, ...]:
+        if not self.variants:
+            return (("plmd",) if self.checkpoint else ()) + BASELINES
+        bad = [v for v in self.variants if v not in ALL_VARIANTS]
+        if bad:
+            raise PlmdError(f"unknown --variants {', '.join(bad)}; choose from {', '.join(ALL_VARIANTS)}.")
+        if "plmd" in self.variants and not self.checkpoint:
+            raise PlmdError("--variants plmd needs --checkpoint CKPT (a folder written by plmd train).")
+        return tuple(dict.fromkeys(self.variants))
+
+
+# ---- retrieval baseline --------------------------------------------------------------------------
+
+
+class RetrievalIndex:
+    """Distinct TRAIN targets, compared with a query only on the query's observed cells."""
+
+    def __init__(self, targets: np.ndarray, ids: list[str]):
+        self.targets = targets  # (P, H, W) int16
+        self.ids = ids
+
+    @classmethod
+    def from_dataset(cls, ds: Dataset, pool: int, seed: int) -> "RetrievalIndex":
+        seen, recs = set(), []
+        for r in ds.split("train"):
+            if r["target"] not in seen:
+                seen.add(r["target"])
+                recs.append(r)
+        if not recs:
+            raise PlmdError(
+                f"{ds.root} has no train pairs, which the nearest-neighbour baselines retrieve from; "
+                "drop nn_top1/nn_top5_oracle from --variants."
+            )
+        if len(recs) > pool:
+            pick = np.sort(np.random.default_rng(seed).choice(len(recs), size=pool, replace=False))
+            recs = [recs[i] for i in pick]
+        return cls(np.stack([ds.read(r, "target") for r in recs]), [r["target"] for r in recs])
+
+    def nearest(self, query: np.ndarray, k: int) -> list[int]:
+        observed = query != UNKNOWN
+        if not observed.any():
+            return list(range(min(k, len(self.ids))))
+        mismatch = (self.targets[:, observed] != query[observed]).mean(axis=1)
+        order = np.argsort(mismatch, kind="stable")  # stable: ties keep pool order -> deterministic
+        return [int(i) for i in order[:k]]
+
+
+def paste_unknown(inp: np.ndarray, fill: np.ndarray) -> np.ndarray:
+    """Observations stay anchored; only unknown cells take the filler's labels."""
+    return np.where(inp == UNKNOWN, fill, inp).astype(np.int16)
+
+
+# ---- per pair ------------------------------------------------------------------------------------
+
+
+def _jsonable_float(x: float | None):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return None
+    return float(x)
+
+
+def goal_hits(pred, inp, ref, palette, goals, mpp, cfg: EvaluateConfig) -> dict:
+    """{goal: hit} for goals the reference holds but the input does not show."""
+    out = {}
+    for goal in goals:
+        k = palette.find_category(goal)
+        if k is None:
+            continue
+        lab = CATEGORY_BASE + k
+        if not (ref == lab).any() or (inp == lab).any():
+            continue
+        res = localize(pred, palette, goal, config=LocalizeConfig(min_cluster_size=cfg.min_cluster_size))
+        best = (res.best.row, res.best.col) if res.best else None
+        out[palette.categories[k]] = bool(goal_hit(best, ref, lab, mpp, cfg.hit_radius_m))
+    return out
+
+
+def score_prediction(pred, inp, ref, ref_rgb, region, palette, mpp, cfg) -> dict:
+    m = map_metrics(pred, ref, labels_to_rgb(pred, palette), ref_rgb, region, cfg.boundary_tolerance)
+    rec = {k: _jsonable_float(finite_psnr(v) if k.startswith("psnr") else v) for k, v in m.items()}
+    rec["identical_region"] = m["psnr"] == math.inf
+    rec["goal_hits"] = goal_hits(pred, inp, ref, palette, cfg.goals, mpp, cfg)
+    return rec
+
+
+# ---- aggregate -----------------------------------------------------------------------------------
+
+
+def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
+    out = {}
+    for v in variants:
+        rows = [r["variants"][v] for r in records if v in r["variants"]]
+        agg: dict = {"pairs": len(rows)}
+        for key in METRIC_KEYS:
+            vals = [row[key] for row in rows if row[key] is not None]
+            agg[key] = float(np.mean(vals)) if vals else None
+            agg[f"{key}_n"] = len(vals)
+        hits = [h for row in rows for h in row["goal_hits"].values()]
+        agg["goal_hit_rate"] = float(np.mean(hits)) if hits else None
+        agg["goal_trials"] = len(hits)
+        agg["identical_region_pairs"] = sum(bool(row.get("identical_region")) for row in rows)
+        secs = [row.get("seconds", 0.0) for row in rows]
+        agg["seconds_per_pair"] = float(np.mean(secs)) if secs else None
+        out[v] = agg
+    return out
+
+
+# ---- example grid --------------------------------------------------------------------------------
+
+
+def _tile(labels, palette, size: int) -> np.ndarray:
+    rgb = labels_to_rgb(labels, palette)
+    k = max(1, size // max(rgb.shape[:2]))
+    return np.repeat(np.repeat(rgb, k, axis=0), k, axis=1)
+
+
+def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int = 160) -> np.ndarray:
+    """rows: {"id", "input", "reference", "reference_kind", variant: labels, "psnr": {variant: dB}}."""
+    from PIL import Image, ImageDraw
+
+    cols = ["input"] + list(variants) + ["reference"]
+    first = _tile(rows[0]["input"], palette, tile)
+    th, tw = first.shape[:2]
+    pad, head, label_h = 4, 16, 14
+    W = pad + len(cols) * (tw + pad)
+    H = head + len(rows) * (th + label_h + pad) + pad
+    canvas = Image.new("RGB", (W, H), (255, 255, 255))
+    draw = ImageDraw.Draw(canvas)
+    for j, c in enumerate(cols):
+        draw.text((pad + j * (tw + pad) + 2, 2), c, fill=(0, 0, 0))
+    for i, row in enumerate(rows):
+        y = head + i * (th + label_h + pad)
+        for j, c in enumerate(cols):
+            x = pad + j * (tw + pad)
+            tile_img = _tile(row[c], palette, tile)
+            canvas.paste(Image.fromarray(tile_img), (x, y))
+            draw.rectangle([x - 1, y - 1, x + tile_img.shape[1], y + tile_img.shape[0]], outline=(160, 160, 160))
+            if c == "input":
+                caption = row["id"][:26]
+            elif c == "reference":
+                caption = row["reference_kind"]
+            else:
+                p = row["psnr"].get(c)
+                caption = f"PSNR {p:.1f} dB" if p is not None else "PSNR -"
+            draw.text((x + 2, y + th + 1), caption, fill=(0, 0, 0))
+    return np.asarray(canvas)
+
+
+# ---- the run -------------------------------------------------------------------------------------
+
+
+def _load_completer(checkpoint: str, ds: Dataset):
+    from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
+    from plmd_cli.labelmap import load_palette
+
+    completer = Completer.load(checkpoint, device="cpu")
+    pal = load_palette(completer.palette)
+    if pal.sha256 != ds.palette.sha256:
+        raise PlmdError(
+            f"checkpoint {checkpoint} uses palette '{pal.name}' but dataset {ds.root} uses "
+            f"'{ds.palette.name}'; evaluate on data collected with the checkpoint's palette."
+        )
+    if ds.resolution and int(completer.resolution) != ds.resolution:
+        raise PlmdError(
+            f"checkpoint {checkpoint} works at {completer.resolution}x{completer.resolution} but dataset "
+            f"{ds.root} is {ds.resolution}x{ds.resolution}; use a matching checkpoint or dataset."
+        )
+    return completer
+
+
+def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, index, completer, examples_dir) -> dict:
+    """Predict with every variant and score each prediction; writes example PNGs when asked."""
+    t0 = time.perf_counter()
+    inp = ds.read(pair, "input")
+    kind = "truth" if ds.has(pair, "truth") else "target"
+    ref = ds.read(pair, kind)
+    ref_rgb = labels_to_rgb(ref, ds.palette)
+    region = (inp == UNKNOWN) & (ref != UNKNOWN)
+    preds: dict[str, np.ndarray] = {}
+    record = {"id": pair["id"], "scene": pair.get("scene"), "reference": kind,
+              "observed_fraction": float((inp != UNKNOWN).mean()), "region_cells": int(region.sum()),
+              "variants": {}}
+    near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
+    for v in variants:
+        tv = time.perf_counter()
+        if v == "unknown":
+            pred = inp.copy()
+        elif v == "free":
+            pred = paste_unknown(inp, np.full_like(inp, FREE))
+        elif v == "nn_top1":
+            pred = paste_unknown(inp, index.targets[near[0]])
+            record["nn_top1"] = index.ids[near[0]]
+        elif v == "nn_top5_oracle":
+            cands = [paste_unknown(inp, index.targets[i]) for i in near]
+            scores = [psnr(labels_to_rgb(c, ds.palette), ref_rgb, region) for c in cands]
+            scores = [-math.inf if math.isnan(s) else s for s in scores]
+            best = int(np.argmax(scores))
+            pred = cands[best]
+            record["nn_top5_oracle"] = index.ids[near[best]]
+        else:  # plmd
+            pred = np.asarray(
+                completer.complete_labels(inp, steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed),
+                dtype=np.int16,
+            )
+            if pred.shape != inp.shape:
+                raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")
+        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, mpp, cfg)
+        rec["seconds"] = time.perf_counter() - tv
+        record["variants"][v] = rec
+        preds[v] = pred
+    if examples_dir is not None:
+        for v, pred in preds.items():
+            write_label_map(examples_dir / f"{pair['id']}_{v}.png", pred, ds.palette)
+    record["seconds"] = time.perf_counter() - t0
+    return record
+
+
+def evaluate(
+    cfg: EvaluateConfig,
+    out_dir: str | Path,
+    progress: Callable | None = None,
+) -> dict:
+    """Run the evaluation described by `cfg` into `out_dir`; returns the evaluation document.
+
+    `progress(description, total)` is a context manager yielding `advance(n=1, status=None)`,
+    e.g. plmd_cli.cli.output.progress; None runs silently.
+    """
+    out_dir = Path(out_dir)
+    variants = cfg.resolved_variants()
+    ds = open_dataset(cfg.data)
+    pairs = ds.split(cfg.split)
+    if not pairs:
+        splits = sorted({r.get("split") for r in ds.records})
+        raise PlmdError(f"{ds.root} has no '{cfg.split}' pairs; its splits are {', '.join(map(str, splits)) or 'none'}.")
+    if cfg.limit is not None:
+        pairs = pairs[: cfg.limit]
+    mpp, mpp_source = (cfg.metres_per_pixel, "argument") if cfg.metres_per_pixel else ds.metres_per_pixel()
+
+    config_doc = {"config": asdict(cfg), "variants": list(variants), "metres_per_pixel": mpp,
+                  "metres_per_pixel_source": mpp_source, "pairs": [p["id"] for p in pairs]}
+    config_path = out_dir / "config.json"
+    records_path = out_dir / "pairs.jsonl"
+    if config_path.exists():
+        import json
+
+        if json.loads(config_path.read_text()) != json.loads(json.dumps(config_doc)):
+            raise PlmdError(
+                f"{out_dir} holds an evaluation with a different configuration; pass another --out "
+                "or delete that folder."
+            )
+    else:
+        if records_path.exists():
+            records_path.unlink()  # records without their config cannot be trusted
+        atomic_write_json(config_path, config_doc)
+    done = {r["id"]: r for r in read_jsonl(records_path)}
+
+    completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
+    needs_nn = any(v.startswith("nn_") for v in variants)
+    index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
+    example_ids = [p["id"] for p in pairs[: cfg.examples]]
+    examples_dir = out_dir / "examples"
+
+    with (progress("evaluate", len(pairs)) if progress else nullcontext(None)) as advance:
+        if advance and done:
+            advance(sum(p["id"] in done for p in pairs), status="resumed")
+        start = time.perf_counter()
+        computed = 0
+        for pair in pairs:
+            if pair["id"] in done:
+                continue
+            record = evaluate_pair(pair, ds, variants, cfg, mpp, index, completer,
+                                   examples_dir if pair["id"] in example_ids else None)
+            append_jsonl(records_path, record)
+            done[pair["id"]] = record
+            computed += 1
+            if advance:
+                advance(1, status=f"{computed / (time.perf_counter() - start):.2f} pairs/s")
+    elapsed = time.perf_counter() - start
+
+    records = [done[p["id"]] for p in pairs]
+    doc = {
+        "format": EVALUATION_FORMAT,
+        "format_version": 1,
+        **config_doc,
+        "dataset": {"root": str(ds.root), "palette": ds.palette.name, "resolution": ds.resolution,
+                    "split": cfg.split, "pairs": len(pairs),
+                    "references": {k: sum(r["reference"] == k for r in records) for k in ("truth", "target")}},
+        "region": "cells unknown in the input and known in the reference",
+        "boundary_tolerance_cells": cfg.boundary_tolerance,
+        "psnr_cap_db": 100.0,
+        "aggregate": aggregate(records, variants),
+        "timing": {"pairs_computed": computed, "seconds": elapsed,
+                   "pairs_per_s": computed / elapsed if computed and elapsed > 0 else None},
+        "records": records,
+    }
+    grid_path = out_dir / "grid.png"
+    rows = []
+    for pid in example_ids:
+        pair = next(p for p in pairs if p["id"] == pid)
+        files = {v: examples_dir / f"{pid}_{v}.png" for v in variants}
+        if not all(f.exists() for f in files.values()):
+            continue
+        kind = done[pid]["reference"]
+        row = {"id": pid, "input": ds.read(pair, "input"), "reference": ds.read(pair, kind), "reference_kind": kind,
+               "psnr": {v: done[pid]["variants"][v]["psnr"] for v in variants}}
+        row.update({v: read_label_map(f, ds.palette) for v, f in files.items()})
+        rows.append(row)
+    if rows:
+        from plmd_cli.core.io import atomic_save_png
+
+        atomic_save_png(grid_path, example_grid(rows, ds.palette, variants))
+        doc["grid"] = str(grid_path)
+    atomic_write_json(out_dir / "evaluation.json", doc)
+    return doc

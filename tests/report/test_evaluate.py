@@ -1,0 +1,138 @@
+"""`plmd evaluate` on tiny hand-built datasets: baselines, retrieval, resume, bad inputs."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from plmd_cli.cli.app import main
+from plmd_cli.labelmap import FREE, UNKNOWN
+from plmd_cli.report.dataset import open_dataset
+from plmd_cli.report.evaluate import EvaluateConfig, RetrievalIndex, evaluate, evaluate_pair
+from tests.report.toydata import write_toy_dataset
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    return write_toy_dataset(tmp_path_factory.mktemp("toy") / "data")
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as e:
+        main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    return e.value.code, out, err
+
+
+def test_baselines_end_to_end(toy, tmp_path, capsys):
+    out = tmp_path / "run"
+    code, stdout, _ = run(capsys, "evaluate", "--data", toy, "--out", out, "--json")
+    assert code == 0
+    summary = json.loads(stdout)
+    doc = json.loads((out / "evaluation.json").read_text())
+    agg = doc["aggregate"]
+    assert set(agg) == {"unknown", "free", "nn_top1", "nn_top5_oracle"} == set(summary["aggregate"])
+    assert doc["dataset"]["references"] == {"truth": 4, "target": 0}
+    assert len(doc["records"]) == 4 and all(r["reference"] == "truth" for r in doc["records"])
+    # Leaving unknown cells unknown finds no obstacle and no hidden goal.
+    assert agg["unknown"]["obstacle_iou"] == 0.0
+    assert agg["unknown"]["goal_hit_rate"] == 0.0 and agg["unknown"]["goal_trials"] > 0
+    # Toy houses are mostly free space, so filling with free beats leaving unknown.
+    assert agg["free"]["psnr"] > agg["unknown"]["psnr"]
+    # The oracle picks the best of 5 by unknown-region PSNR, so it is never worse than top-1.
+    assert agg["nn_top5_oracle"]["psnr"] >= agg["nn_top1"]["psnr"] - 1e-9
+    assert doc["timing"]["pairs_per_s"] > 0
+    grid = np.asarray(Image.open(out / "grid.png"))
+    assert grid.shape[0] > 4 * 100 and grid.shape[2] == 3
+
+
+def test_resume_skips_done_pairs_and_rejects_a_changed_config(toy, tmp_path):
+    cfg = EvaluateConfig(data=str(toy), variants=("free", "unknown"), limit=3)
+    first = evaluate(cfg, tmp_path / "run")
+    again = evaluate(cfg, tmp_path / "run")
+    assert again["timing"]["pairs_computed"] == 0
+    assert again["aggregate"] == first["aggregate"]
+    from plmd_cli.core.errors import PlmdError
+
+    with pytest.raises(PlmdError, match="different configuration"):
+        evaluate(EvaluateConfig(data=str(toy), variants=("free",), limit=3), tmp_path / "run")
+
+
+def test_scores_against_the_target_without_truth(tmp_path):
+    data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1, with_truth=False)
+    doc = evaluate(EvaluateConfig(data=str(data), variants=("free",)), tmp_path / "run")
+    assert doc["dataset"]["references"] == {"truth": 0, "target": 2}
+    # The target never saw its last 4 columns, so they are outside the scored region.
+    rec = doc["records"][0]
+    assert rec["region_cells"] <= 32 * 28
+
+
+def test_retrieval_finds_an_exact_match_on_the_observed_cells():
+    rng = np.random.default_rng(0)
+    targets = rng.integers(1, 5, size=(6, 16, 16)).astype(np.int16)
+    query = targets[4].copy()
+    query[:, 8:] = UNKNOWN
+    index = RetrievalIndex(targets, [f"t{i}" for i in range(6)])
+    assert index.nearest(query, 3)[0] == 4
+
+
+class OracleCompleter:
+    """Stands in for the model: returns the scene's true layout (the best possible completion)."""
+
+    def __init__(self, truth):
+        self.truth = truth
+
+    def complete_labels(self, labels, steps=None, sampler="sde", seed=0):
+        return self.truth.copy()
+
+
+def test_model_predictions_are_scored_like_the_baselines(toy):
+    ds = open_dataset(toy)
+    pair = ds.split("val")[0]
+    truth = ds.read(pair, "truth")
+    cfg = EvaluateConfig(data=str(toy), checkpoint="unused", variants=("plmd", "free"))
+    rec = evaluate_pair(pair, ds, cfg.resolved_variants(), cfg, 0.1, None, OracleCompleter(truth), None)
+    plmd = rec["variants"]["plmd"]
+    assert plmd["identical_region"] and plmd["psnr"] == 100.0 and plmd["obstacle_iou"] == 1.0
+    assert plmd["boundary_f1"] == 1.0
+    assert all(plmd["goal_hits"].values()) and plmd["goal_hits"]
+    assert rec["variants"]["free"]["psnr"] < 100.0
+
+
+def test_toy_input_is_a_masked_target(toy):
+    ds = open_dataset(toy)
+    pair = ds.split("val")[0]
+    inp, target = ds.read(pair, "input"), ds.read(pair, "target")
+    obs = inp != UNKNOWN
+    assert obs.any() and (inp[obs] == target[obs]).all()
+    assert (target == FREE).mean() > 0.5
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--variants", "bogus"], "unknown --variants"),
+        (["--variants", "plmd"], "--checkpoint"),
+        (["--split", "test"], "no 'test' pairs"),
+        (["--checkpoint", "/nonexistent/ckpt"], "does not exist"),
+    ],
+)
+def test_bad_arguments_exit_1(toy, tmp_path, capsys, args, needle):
+    code, _, err = run(capsys, "evaluate", "--data", toy, "--out", tmp_path / "r", *args)
+    assert code == 1 and needle in err
+
+
+def test_bad_datasets_exit_1(tmp_path, capsys):
+    code, _, err = run(capsys, "evaluate", "--data", tmp_path / "missing")
+    assert code == 1 and "does not exist" in err
+    (tmp_path / "empty").mkdir()
+    code, _, err = run(capsys, "evaluate", "--data", tmp_path / "empty")
+    assert code == 1 and "dataset.json" in err
+    data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1)
+    with open(data / "manifest.jsonl", "a") as f:
+        f.write(json.dumps({"id": "x", "split": "val"}) + "\n")
+    code, _, err = run(capsys, "evaluate", "--data", data, "--out", tmp_path / "r")
+    assert code == 1 and "checksum" in err
