@@ -1,0 +1,275 @@
+"""`plmd collect`: explore scenes with FBE and write the label-map dataset (paper 3.2, A.5).
+
+Per (scene, episode) unit: a random start, F FBE steps, a label-map snapshot every `every` steps;
+the map at step F is the ground truth s_gt/c_gt. Each earlier snapshot t gives the mask m_t (its
+observed cells) and a pair (input = m_t * target, target), plus the scene's true map cropped and
+rotated the same way. Every random choice is drawn from a generator seeded by (seed, scene,
+episode[, step, aug]), so a unit's bytes do not depend on which worker runs it, or when.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.data.crop import View, make_views
+from plmd_cli.data.store import DatasetWriter, PairImages
+from plmd_cli.labelmap import UNKNOWN, load_palette, observed_mask
+from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
+from plmd_cli.mapping.mapper import MapperConfig, SemanticMapper
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    scenes: int = 10  # procedural houses generate_house(seed + i), i < scenes
+    scene_dir: str | None = None  # or every scene found in this folder
+    seed: int = 0
+    steps: int = 500  # F
+    every: int = 25
+    resolution: int = 128
+    semantics: str = "noisy"  # noisy (segmentation stand-in) | gt
+    palette: str = "plmd"
+    episodes_per_scene: int = 1
+    augment: int = 1  # views per snapshot: view 0 unrotated, views >= 1 random rotation + flip
+    min_pixels: int = 100  # drop pairs whose input has fewer observed (non-white) pixels
+    val_fraction: float = 0.2
+    crop_margin: int = 2
+    mapper: MapperConfig = field(default_factory=MapperConfig)
+    explore: ExploreConfig = field(default_factory=ExploreConfig)
+
+    def validate(self) -> None:
+        def bad(msg: str) -> None:
+            raise PlmdError(msg)
+
+        if self.scene_dir is None and self.scenes < 1:
+            bad(f"--scenes must be at least 1 (got {self.scenes}).")
+        if self.steps < 1:
+            bad(f"--steps must be at least 1 (got {self.steps}).")
+        if self.every < 1 or self.every >= self.steps:
+            bad(f"--every must lie in [1, --steps) (got {self.every} with --steps {self.steps}).")
+        if not 8 <= self.resolution <= 2048:
+            bad(f"--resolution must lie in [8, 2048] (got {self.resolution}); the paper uses 256, plmd 128.")
+        if self.semantics not in ("noisy", "gt"):
+            bad(f"--semantics must be 'noisy' or 'gt' (got '{self.semantics}').")
+        if self.episodes_per_scene < 1:
+            bad(f"--episodes-per-scene must be at least 1 (got {self.episodes_per_scene}).")
+        if self.augment < 1:
+            bad(f"--augment must be at least 1 (got {self.augment}); 1 means no rotated copies.")
+        if not 0.0 <= self.val_fraction < 1.0:
+            bad(f"--val-fraction must lie in [0, 1) (got {self.val_fraction}).")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ---- scenes ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SceneRef:
+    index: int
+    key: str  # short id used in file names: h0003 for procedural houses, s0003 for scene folders
+    source: str  # "procedural:<seed>" or a path
+    name: str  # the scene's name in the manifest and the split table
+
+
+def scene_refs(cfg: CollectConfig) -> list[SceneRef]:
+    if cfg.scene_dir is None:
+        return [SceneRef(i, f"h{i:04d}", f"procedural:{cfg.seed + i}", f"house_{cfg.seed + i:04d}")
+                for i in range(cfg.scenes)]
+    root = Path(cfg.scene_dir)
+    if not root.is_dir():
+        raise PlmdError(f"--scene-dir {root} is not a folder; give a folder of scene files.")
+    try:
+        entries = sorted(p for p in root.iterdir() if not p.name.startswith("."))
+    except OSError as e:
+        raise PlmdError(f"--scene-dir {root} cannot be read ({e.strerror}); check its permissions.") from None
+    if not entries:
+        raise PlmdError(f"--scene-dir {root} is empty; put scene files (or scene folders) in it.")
+    return [SceneRef(i, f"s{i:04d}", str(p), p.name.split(".")[0]) for i, p in enumerate(entries)]
+
+
+@functools.lru_cache(maxsize=2)
+def load_ref(source: str):
+    from plmd_cli import world
+
+    if source.startswith("procedural:"):
+        return world.scene_from_house(world.generate_house(int(source.split(":", 1)[1])))
+    try:
+        return world.load_scene(source)
+    except PlmdError:
+        raise
+    except Exception as e:  # noqa: BLE001 - any unreadable scene becomes one clear sentence
+        raise PlmdError(f"scene {source} could not be loaded ({type(e).__name__}: {e}); "
+                        "check that it is a supported scene file.") from None
+
+
+def check_scenes(refs: list[SceneRef]) -> None:
+    """Load each scene file once up front, so a bad file fails before any work starts."""
+    for ref in refs:
+        if not ref.source.startswith("procedural:"):
+            load_ref(ref.source)
+
+
+def split_scenes(refs: list[SceneRef], seed: int, val_fraction: float) -> dict[int, str]:
+    """8:2 by scene (a seeded shuffle); at least one val scene when there are two or more."""
+    n = len(refs)
+    n_val = int(round(n * val_fraction))
+    if n >= 2 and val_fraction > 0:
+        n_val = min(max(1, n_val), n - 1)
+    order = np.random.default_rng([seed, 0x5EED]).permutation(n)
+    val = {int(i) for i in order[:n_val]}
+    return {r.index: ("val" if r.index in val else "train") for r in refs}
+
+
+# ---- one unit --------------------------------------------------------------------------------
+def unit_name(ref: SceneRef, episode: int) -> str:
+    return f"{ref.key}_e{episode:02d}"
+
+
+def category_map_for(scene_categories: list[str], palette) -> list[int]:
+    out = []
+    for name in scene_categories:
+        k = palette.find_category(name)
+        out.append(-1 if k is None else k)
+    return out
+
+
+def make_simulator(cfg: CollectConfig, seed: int):
+    from plmd_cli import world
+
+    seg = world.SegmentationNoise() if cfg.semantics == "noisy" else None
+    return world.EmbeddedSimulator(segmentation=seg, seed=seed)
+
+
+def explore_episode(cfg: CollectConfig, scene, episode_seed: list[int],
+                    snapshot_steps: set[int], on_step: Callable | None = None):
+    """Run one FBE episode; returns (mapper, {step: labels}, start pose)."""
+    palette = load_palette(cfg.palette)
+    rng = np.random.default_rng(episode_seed)
+    sim = make_simulator(cfg, int(rng.integers(2**31)))
+    mapper = SemanticMapper(scene.grid, palette.n, sim.sensor, category_map_for(list(scene.categories), palette),
+                            cfg.mapper)
+    explorer = FrontierExplorer(mapper, sim.agent, cfg.explore, seed=int(rng.integers(2**31)))
+    start = scene.sample_start(rng)
+    snaps: dict[int, np.ndarray] = {}
+
+    def step(t, m, obs):
+        if t in snapshot_steps:
+            snaps[t] = m.labels()
+        if on_step is not None:
+            on_step(t, m, obs)
+
+    run_exploration(sim, scene, start, cfg.steps, mapper, explorer, step)
+    return mapper, snaps, start
+
+
+def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, split: str) -> dict:
+    """Explore one episode and write its pairs + shard. Runs in a worker process."""
+    palette = load_palette(cfg.palette)
+    writer = DatasetWriter(root, cfg.to_dict(), palette)
+    unit = unit_name(ref, episode)
+    scene = load_ref(ref.source)
+    steps = set(range(cfg.every, cfg.steps + 1, cfg.every)) | {cfg.steps}
+    mapper, snaps, _start = explore_episode(cfg, scene, [cfg.seed, ref.index, episode], steps)
+    target = mapper.labels()
+    truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
+    valid = observed_mask(target)
+    writer.write_episode_map(unit, "final", target)
+    writer.write_episode_map(unit, "truth", truth)
+    records = []
+    for t in sorted(s for s in snaps if s < cfg.steps):
+        inp_full = np.where(observed_mask(snaps[t]), target, UNKNOWN).astype(np.int16)
+        for a in range(cfg.augment):
+            view = View() if a == 0 else View.random(np.random.default_rng([cfg.seed, ref.index, episode, t, a]))
+            views = make_views([inp_full, target, truth], valid, view, cfg.resolution, cfg.crop_margin)
+            if views is None:
+                continue
+            inp, tgt, tru = views
+            n_in = int((inp != UNKNOWN).sum())
+            if n_in < cfg.min_pixels:
+                continue
+            pid = f"{unit}_t{t:04d}_a{a}"
+            rec = {
+                "id": pid, "split": split, "scene": ref.name, "episode": episode,
+                "step": t, "aug": a, "angle_deg": round(view.angle_deg, 4), "flip": view.flip,
+                "observed_fraction": round(n_in / max(1, int((tgt != UNKNOWN).sum())), 4),
+            }
+            rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
+            records.append(rec)
+    writer.finish_unit(unit, records)
+    nav = getattr(scene, "navigable", None)
+    return {"unit": unit, "pairs": len(records),
+            "explored_fraction": explored_fraction(mapper, nav) if nav is not None else None}
+
+
+def _call(fn_and_args):
+    fn, args = fn_and_args
+    return fn(*args)
+
+
+def _no_progress(n: int = 1, status: str | None = None) -> None:
+    return None
+
+
+def run_jobs(fn: Callable, jobs: list[tuple], workers: int):
+    """Yield fn(*job) for every job, in completion order; `workers` > 1 uses spawned processes.
+
+    Each job writes only its own files, so the order in which they finish does not matter.
+    """
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield fn(*job)
+        return
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")  # no fork: workers start clean (no inherited threads or locks)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+        futures = [pool.submit(_call, (fn, job)) for job in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+# ---- the whole run ---------------------------------------------------------------------------
+def collect(cfg: CollectConfig, out: str | os.PathLike, workers: int = 1,
+            progress: Callable | None = None) -> dict:
+    """Collect (or resume) a dataset in `out`.
+
+    `progress(total)` returns a context manager yielding `advance(n=1, status=None)`
+    (plmd_cli.cli.output.progress has that shape).
+    """
+    cfg.validate()
+    if workers < 1:
+        raise PlmdError(f"--workers must be at least 1 (got {workers}).")
+    palette = load_palette(cfg.palette)
+    refs = scene_refs(cfg)
+    check_scenes(refs)
+    split = split_scenes(refs, cfg.seed, cfg.val_fraction)
+    writer = DatasetWriter(out, cfg.to_dict(), palette)
+    complete = writer.open()
+    units = [(ref, ep) for ref in refs for ep in range(cfg.episodes_per_scene)]
+    names = [unit_name(r, e) for r, e in units]
+    todo = [(r, e) for r, e in units if not writer.unit_done(unit_name(r, e))]
+    results = []
+    with (progress(len(units)) if progress else contextlib.nullcontext(_no_progress)) as advance:
+        if len(units) > len(todo):
+            advance(len(units) - len(todo), status="resumed")
+        jobs = [] if complete else [(cfg, str(out), r, e, split[r.index]) for r, e in todo]
+        for res in run_jobs(collect_unit, jobs, workers):
+            results.append(res)
+            advance(1, status=f"{res['unit']}: {res['pairs']} pairs")
+    scene_split = {r.name: split[r.index] for r in refs}
+    meta = writer.finalize(names, scene_split, cfg.resolution)
+    fr = [r["explored_fraction"] for r in results if r.get("explored_fraction") is not None]
+    return {
+        "out": str(out), "counts": meta["counts"], "resumed_units": len(units) - len(todo),
+        "ran_units": len(results),
+        "mean_explored_fraction": float(np.mean(fr)) if fr else None,
+    }
