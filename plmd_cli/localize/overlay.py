@@ -34,7 +34,7 @@ def overlay_image(
     palette = load_palette(palette)
     base = labels_to_rgb(labels, palette).astype(np.float32)
     # Fade the map towards white so the clusters stand out, but keep the layout readable.
-    img = (0.45 * base + 0.55 * 255).astype(np.uint8)
+    img = (0.35 * base + 0.65 * 255).astype(np.uint8)
     cmap = result.cluster_map
     img[cmap == NOISE] = NOISE_COLOR
     for cand in result.candidates:
@@ -58,7 +58,7 @@ def overlay_image(
         else:
             r = max(4, 2 * k)
             draw.ellipse([x - r, y - r, x + r, y + r], outline=(0, 0, 0), width=2)
-        draw.text((x + r + 2, y - r), f"#{cand.cluster_id + 1} {cand.score:.2f}", fill=(0, 0, 0))
+        draw.text((x + r + 2, y - r), f"#{cand.cluster_id + 1} ({cand.score:.2f})", fill=(0, 0, 0))
     if reference_rc is not None:
         x, y = centre(*reference_rc)
         r = max(4, 2 * k)

@@ -19,7 +19,7 @@ no candidate counts as a miss.
 
 Outputs in the run folder: config.json, pairs.jsonl (one record per pair, appended, so an
 interrupted run resumes), evaluation.json (config, aggregates, per-pair records; for `report`),
-examples/ (PNG predictions of the first few pairs) and grid.png.
+examples/ (PNG predictions of a few pairs spread over the split) and grid.png.
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
 
 def _tile(labels, palette, size: int) -> np.ndarray:
     rgb = labels_to_rgb(labels, palette)
-    k = max(1, size // max(rgb.shape[:2]))
+    k = max(1, -(-size // max(rgb.shape[:2])))  # ceil: tiles at least `size` pixels
     return np.repeat(np.repeat(rgb, k, axis=0), k, axis=1)
 
 
@@ -186,7 +186,8 @@ def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int
     """rows: {"id", "input", "reference", "reference_kind", variant: labels, "psnr": {variant: dB}}."""
     from PIL import Image, ImageDraw
 
-    cols = ["input"] + list(variants) + ["reference"]
+    # "unknown" is the input itself, which the first column already shows.
+    cols = ["input"] + [v for v in variants if v != "unknown"] + ["reference"]
     first = _tile(rows[0]["input"], palette, tile)
     th, tw = first.shape[:2]
     pad, head, label_h = 4, 16, 14
@@ -325,7 +326,9 @@ def evaluate(
     completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
     needs_nn = any(v.startswith("nn_") for v in variants)
     index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
-    example_ids = [p["id"] for p in pairs[: cfg.examples]]
+    # Examples spread over the split (consecutive pairs are often the same scene).
+    step = max(1, len(pairs) // cfg.examples) if cfg.examples else 1
+    example_ids = [p["id"] for p in pairs[::step][: cfg.examples]]
     examples_dir = out_dir / "examples"
 
     with (progress("evaluate", len(pairs)) if progress else nullcontext(None)) as advance:

@@ -11,6 +11,10 @@ from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
 from plmd_cli.core.errors import PlmdError
 
 
+HEADERS = {"psnr": "PSNR", "psnr_full": "PSNR all", "obstacle_iou": "obs IoU",
+           "semantic_miou": "mIoU", "boundary_f1": "bF1"}
+
+
 def _variants(text: str | None) -> tuple[str, ...]:
     if not text:
         return ()
@@ -78,15 +82,19 @@ def register(app: typer.Typer) -> None:
             refs = doc["dataset"]["references"]
             table = Table(title=f"{doc['dataset']['pairs']} {split} pairs, unknown cells "
                           f"(reference: {refs['truth']} truth, {refs['target']} target)")
-            table.add_column("variant")
+            table.add_column("variant", no_wrap=True)
             for k in METRIC_KEYS:
-                table.add_column(k.replace("_", " "), justify="right")
-            table.add_column("goal hit", justify="right")
+                table.add_column(HEADERS[k], justify="right", no_wrap=True)
+            table.add_column("goal hit", justify="right", no_wrap=True)
             for v, agg in doc["aggregate"].items():
-                cells = ["-" if agg[k] is None else f"{agg[k]:.3f}" for k in METRIC_KEYS]
-                hit = "-" if agg["goal_hit_rate"] is None else f"{agg['goal_hit_rate']:.2f} ({agg['goal_trials']})"
+                cells = ["-" if agg[k] is None else f"{agg[k]:.2f}" for k in METRIC_KEYS]
+                hit = "-" if agg["goal_hit_rate"] is None else f"{agg['goal_hit_rate']:.2f}"
                 table.add_row(v, *cells, hit)
             console.print(table)
+            trials = max((a["goal_trials"] for a in doc["aggregate"].values()), default=0)
+            console.print(f"PSNR in dB on unknown cells (PSNR all: whole map); bF1 tolerance "
+                          f"{doc['boundary_tolerance_cells']} cells; goal hit: best cluster within 1 m of a "
+                          f"hidden goal ({trials} goal(s) hidden from the input).")
             rate = doc["timing"]["pairs_per_s"]
             console.print(f"{rate:.2f} pairs/s" if rate else "all pairs were already scored (resumed)")
             console.print(f"wrote {out_dir / 'evaluation.json'}" + (f" and {doc['grid']}" if doc.get("grid") else ""))
