@@ -133,14 +133,17 @@ class MeanRevertingSDE:
         A = B / C
         return self.max_sigma * torch.sqrt((1 - C**2) * (1 - A**2) / (1 - B**2))
 
-    def strided_step(self, x, noise_pred, t, s, mu, noise: torch.Tensor | None = None) -> torch.Tensor:
+    def strided_step(self, x, noise_pred, t, s, mu, noise: torch.Tensor | None = None, clip=None) -> torch.Tensor:
         """Jump t -> s from a noise estimate.
 
         With `noise` it samples p(x_s | x_t, x0_hat) (ancestral, the stochastic sampler); with
         noise=None it is the deterministic DDIM-style jump that keeps the predicted noise direction
-        (x_s = marginal mean at s + sigma_bar_s * noise_pred), the ODE-like sampler.
+        (x_s = marginal mean at s + sigma_bar_s * noise_pred), the ODE-like sampler. `clip`
+        (lo, hi) bounds x0_hat: dividing by e^{-theta_bar_t} (1/eps at t = T) amplifies noise errors.
         """
         x0_hat = self.x0_from_noise(x, noise_pred, mu, t)
+        if clip is not None:
+            x0_hat = x0_hat.clamp(*clip)
         if noise is None:
             return self.marginal_mean(x0_hat, mu, s) + self._at(self.sigma_bars, s, x) * noise_pred
         return self.bridge_mean(x, x0_hat, mu, t, s) + self.bridge_std(t, s, x) * noise

@@ -1,0 +1,168 @@
+"""Checkpoint folders: config.json + model.safetensors (EMA weights) + train_state.pt (resume).
+
+config.json is written last and records the sha256 of the other two files, so a folder whose
+writing was interrupted (or whose files were swapped or damaged) fails loading with one clear
+PlmdError instead of being half-trusted.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load as st_load
+from safetensors.torch import save as st_save
+
+from plmd_cli import __version__
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.core.io import atomic_write_bytes, atomic_write_json, sha256_bytes, sha256_file
+from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.labelmap import Palette, load_palette
+
+CHECKPOINT_FORMAT = "plmd-checkpoint"
+CHECKPOINT_FORMAT_VERSION = 1
+CONFIG = "config.json"
+WEIGHTS = "model.safetensors"
+TRAIN_STATE = "train_state.pt"
+
+
+def model_state(model: PlmdModel) -> dict[str, torch.Tensor]:
+    state = {f"main.{k}": v for k, v in model.main_net.state_dict().items()}
+    if model.guide_net is not None:
+        state.update({f"guide.{k}": v for k, v in model.guide_net.state_dict().items()})
+    return {k: v.detach().cpu().contiguous() for k, v in state.items()}
+
+
+def save_checkpoint(
+    out: str | os.PathLike,
+    model: PlmdModel,
+    training: dict,
+    train_state: dict | None = None,
+) -> Path:
+    """Write the folder; `model` should carry the EMA weights."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    weights = st_save(model_state(model), metadata={"format": CHECKPOINT_FORMAT})
+    atomic_write_bytes(out / WEIGHTS, weights)
+    files = {WEIGHTS: sha256_bytes(weights)}
+    if train_state is not None:
+        buf = io.BytesIO()
+        torch.save(train_state, buf)
+        atomic_write_bytes(out / TRAIN_STATE, buf.getvalue())
+        files[TRAIN_STATE] = sha256_bytes(buf.getvalue())
+    cfg = model.cfg
+    atomic_write_json(out / CONFIG, {
+        "format": CHECKPOINT_FORMAT,
+        "format_version": CHECKPOINT_FORMAT_VERSION,
+        "plmd_version": __version__,
+        "variant": cfg.variant,
+        "model": cfg.to_dict(),
+        "architecture": {
+            "main": cfg.main_net_config().to_dict(),
+            "guide": cfg.guide_net_config().to_dict() if cfg.guide_net_config() else None,
+        },
+        "sde": model.sde.config(),
+        "palette": model.palette.name,
+        "palette_sha256": model.palette.sha256,
+        "resolution": cfg.resolution,
+        "training": training,
+        "files": files,
+    })
+    return out
+
+
+def read_checkpoint_config(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    cfg_path = path / CONFIG
+    if not path.is_dir():
+        raise PlmdError(f"{path} is not a checkpoint folder; pass the folder `plmd train --out` wrote.")
+    if not cfg_path.is_file():
+        raise PlmdError(f"{path} has no {CONFIG}; it is not a (complete) plmd checkpoint folder.")
+    try:
+        cfg = json.loads(cfg_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise PlmdError(f"{cfg_path} is not valid JSON ({e}); the checkpoint is damaged, retrain or re-download it.") from None
+    if cfg.get("format") != CHECKPOINT_FORMAT:
+        raise PlmdError(f"{cfg_path} is not a plmd checkpoint config (format {cfg.get('format')!r}).")
+    if cfg.get("format_version") != CHECKPOINT_FORMAT_VERSION:
+        raise PlmdError(
+            f"{cfg_path} has checkpoint format version {cfg.get('format_version')}; this plmd reads "
+            f"version {CHECKPOINT_FORMAT_VERSION}, so upgrade plmd or retrain."
+        )
+    return cfg
+
+
+def _check_file(path: Path, cfg: dict, name: str) -> None:
+    want = cfg.get("files", {}).get(name)
+    if not (path / name).is_file():
+        raise PlmdError(f"{path} lacks {name}; the checkpoint is incomplete, retrain or re-download it.")
+    if want and sha256_file(path / name) != want:
+        raise PlmdError(f"{path / name} does not match the checksum in {CONFIG}; the file is damaged or from another run.")
+
+
+def check_palette(cfg: dict, path: Path, palette: str | Palette | None = None) -> Palette:
+    """The checkpoint's palette, verified by content hash (and against `palette` if given)."""
+    try:
+        pal = load_palette(cfg["palette"])
+    except PlmdError as e:
+        raise PlmdError(f"{path}: the checkpoint's palette cannot be loaded ({e})") from None
+    if pal.sha256 != cfg.get("palette_sha256"):
+        raise PlmdError(
+            f"{path} was trained with a different version of palette '{pal.name}' (sha256 mismatch); "
+            "use the palette file it was trained with."
+        )
+    if palette is not None:
+        want = palette if isinstance(palette, Palette) else load_palette(palette)
+        if want.sha256 != pal.sha256:
+            raise PlmdError(
+                f"{path} was trained with palette '{pal.name}' but the input uses '{want.name}'; "
+                "convert the map with `plmd maps convert` or use a checkpoint trained on that palette."
+            )
+    return pal
+
+
+def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu", palette=None) -> tuple[PlmdModel, dict]:
+    """(model with the EMA weights, in eval mode, config dict); every problem is a PlmdError."""
+    path = Path(path)
+    cfg = read_checkpoint_config(path)
+    pal = check_palette(cfg, path, palette)
+    try:
+        mcfg = ModelConfig(**cfg["model"])
+    except (KeyError, TypeError) as e:
+        raise PlmdError(f"{path / CONFIG} has an invalid model section ({e}); retrain with this plmd version.") from None
+    model = PlmdModel(mcfg, pal)
+    _check_file(path, cfg, WEIGHTS)
+    try:
+        state = st_load((path / WEIGHTS).read_bytes())
+    except (SafetensorError, OSError, ValueError) as e:
+        raise PlmdError(f"{path / WEIGHTS} is not a readable safetensors file ({e}).") from None
+    load_model_state(model, state, path / WEIGHTS)
+    return model.to(device).eval(), cfg
+
+
+def load_model_state(model: PlmdModel, state: dict[str, torch.Tensor], where) -> None:
+    nets = {"main": model.main_net, "guide": model.guide_net}
+    for prefix, net in nets.items():
+        part = {k[len(prefix) + 1 :]: v for k, v in state.items() if k.startswith(prefix + ".")}
+        if net is None:
+            if part:
+                raise PlmdError(f"{where} holds {prefix} weights that the configured variant does not use.")
+            continue
+        try:
+            net.load_state_dict(part, strict=True)
+        except RuntimeError as e:
+            first = str(e).strip().splitlines()[0][:200]
+            raise PlmdError(f"{where}: the weights do not fit the configured architecture ({first}).") from None
+
+
+def load_train_state(path: str | os.PathLike, cfg: dict) -> dict:
+    path = Path(path)
+    _check_file(path, cfg, TRAIN_STATE)
+    try:
+        return torch.load(path / TRAIN_STATE, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - any unpickling failure means a damaged file
+        raise PlmdError(f"{path / TRAIN_STATE} cannot be read ({type(e).__name__}); resume is impossible, retrain.") from None

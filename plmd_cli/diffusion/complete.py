@@ -1,0 +1,212 @@
+"""Map completion as one call: the plug-and-play API.
+
+    from plmd_cli.diffusion.complete import Completer
+    completer = Completer.load("checkpoints/plmd-small")        # once
+    labels_pred = completer.complete_labels(labels)             # int16 (H, W) -> int16 (H, W)
+    lp = completer.complete_tensor(map_tensor)                  # (n+4, H, W) -> L^P (n+2, H, W)
+
+Any map size works: the observed content is cropped (a square around it, with a margin so the
+model can extend rooms past the frontier), resized to the model resolution with nearest
+neighbour, completed by the two chains in lockstep, decoded to palette labels, resized back and
+pasted into the unknown cells only. Every observed cell comes back exactly as it went in.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.model import PlmdModel
+from plmd_cli.diffusion.sample import SAMPLERS, sample_chains
+from plmd_cli.labelmap import (
+    CATEGORY_BASE,
+    UNKNOWN,
+    Palette,
+    labels_to_rgb,
+    labels_to_tensor,
+    rgb_to_labels,
+    tensor_to_labels,
+)
+
+
+def resize_nearest(labels: np.ndarray, height: int, width: int) -> np.ndarray:
+    """Nearest-neighbour resize of a label grid (pixel centres), exact for integer labels."""
+    h, w = labels.shape
+    rows = np.minimum(((np.arange(height) + 0.5) * h / height).astype(np.int64), h - 1)
+    cols = np.minimum(((np.arange(width) + 0.5) * w / width).astype(np.int64), w - 1)
+    return labels[rows[:, None], cols[None, :]]
+
+
+@dataclass(frozen=True)
+class Crop:
+    """A square window (may extend past the map; outside cells count as unknown)."""
+
+    top: int
+    left: int
+    size: int
+
+
+def content_crop(observed: np.ndarray, margin: float) -> Crop | None:
+    rows, cols = np.nonzero(observed)
+    if rows.size == 0:
+        return None
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    side = max(r1 - r0, c1 - c0)
+    size = int(np.ceil(side * (1 + 2 * margin))) or 1
+    top = int((r0 + r1) // 2 - size // 2)
+    left = int((c0 + c1) // 2 - size // 2)
+    return Crop(top, left, size)
+
+
+def _window(labels: np.ndarray, crop: Crop) -> np.ndarray:
+    h, w = labels.shape
+    out = np.full((crop.size, crop.size), UNKNOWN, dtype=labels.dtype)
+    r0, c0 = max(crop.top, 0), max(crop.left, 0)
+    r1, c1 = min(crop.top + crop.size, h), min(crop.left + crop.size, w)
+    if r1 > r0 and c1 > c0:
+        out[r0 - crop.top : r1 - crop.top, c0 - crop.left : c1 - crop.left] = labels[r0:r1, c0:c1]
+    return out
+
+
+def _paste(labels: np.ndarray, window: np.ndarray, crop: Crop) -> np.ndarray:
+    out = labels.copy()
+    h, w = labels.shape
+    r0, c0 = max(crop.top, 0), max(crop.left, 0)
+    r1, c1 = min(crop.top + crop.size, h), min(crop.left + crop.size, w)
+    if r1 > r0 and c1 > c0:
+        region = out[r0:r1, c0:c1]
+        pred = window[r0 - crop.top : r1 - crop.top, c0 - crop.left : c1 - crop.left]
+        unknown = region == UNKNOWN
+        region[unknown] = pred[unknown]
+    return out
+
+
+class Completer:
+    """A loaded PLMD model that completes label maps in memory."""
+
+    def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
+                 crop_margin: float = 0.25, batch_size: int = 8):
+        self.model = model.eval()
+        self.config = config or {}
+        self.device = torch.device(device)
+        self.crop_margin = float(crop_margin)
+        self.batch_size = int(batch_size)
+
+    @classmethod
+    def load(cls, checkpoint_dir: str | os.PathLike, device: str = "cpu", **kwargs) -> "Completer":
+        try:
+            dev = torch.device(device)
+        except RuntimeError:
+            raise PlmdError(f"device {device!r} is not a torch device; use cpu or cuda.") from None
+        if dev.type == "cuda" and not torch.cuda.is_available():
+            raise PlmdError(f"device {device} was asked for but CUDA is not available; use cpu.")
+        model, cfg = load_checkpoint(checkpoint_dir, dev)
+        return cls(model, cfg, dev, **kwargs)
+
+    @property
+    def palette(self) -> Palette:
+        return self.model.palette
+
+    @property
+    def resolution(self) -> int:
+        return self.model.cfg.resolution
+
+    @property
+    def variant(self) -> str:
+        return self.model.cfg.variant
+
+    @property
+    def T(self) -> int:
+        return self.model.sde.T
+
+    # ---- the core: many label grids at once ---------------------------------------------------
+    def complete_many(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
+                      seed: int = 0) -> list[np.ndarray]:
+        """Complete several label grids (any sizes); chunks of `batch_size` share one chain run.
+
+        The same (map, seed) gives the same result whatever else is in the batch: each map's noise
+        comes from its own generator seeded with (seed, position in `maps`).
+        """
+        if sampler not in SAMPLERS:
+            raise PlmdError(f"sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}.")
+        if steps is not None and not 1 <= int(steps) <= self.T:
+            raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
+        results: list[np.ndarray | None] = [None] * len(maps)
+        jobs = []
+        for i, labels in enumerate(maps):
+            labels = self._check(labels)
+            crop = content_crop(labels != UNKNOWN, self.crop_margin)
+            if crop is None:
+                results[i] = labels.copy()  # nothing observed: nothing to anchor a completion on
+                continue
+            jobs.append((i, labels, crop))
+        for k in range(0, len(jobs), self.batch_size):
+            chunk = jobs[k : k + self.batch_size]
+            R = self.resolution
+            small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
+            pred = self._complete_model_res(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk])
+            for (i, labels, crop), p in zip(chunk, pred):
+                back = resize_nearest(p, crop.size, crop.size).astype(np.int16)
+                results[i] = _paste(labels, back, crop)
+        return results  # type: ignore[return-value]
+
+    def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int]) -> np.ndarray:
+        """(B, R, R) label grids at model resolution -> completed grids, observed cells kept."""
+        codec = self.model.codec
+        inp = torch.from_numpy(small.astype(np.int64)).to(self.device)
+        mu_main, mu_guide = codec.main(inp), codec.guide(inp)
+        # One generator per map, so batching does not change any map's result.
+        gens = [torch.Generator().manual_seed(s) for s in seeds]
+        x, c = sample_chains(self.model, mu_main, mu_guide, steps, sampler, gens)
+        pred = codec.decode(x, c)
+        pred = torch.where(inp != UNKNOWN, inp, pred)
+        return pred.cpu().numpy().astype(np.int16)
+
+    def _check(self, labels: np.ndarray) -> np.ndarray:
+        labels = np.asarray(labels)
+        if labels.ndim != 2:
+            raise PlmdError(f"a label grid must be 2-D (H, W), got shape {labels.shape}.")
+        if not np.issubdtype(labels.dtype, np.integer):
+            raise PlmdError(f"a label grid must hold integers, got {labels.dtype}.")
+        top = CATEGORY_BASE + self.palette.n
+        if labels.size and (labels.min() < 0 or labels.max() >= top):
+            raise PlmdError(
+                f"label values must lie in 0..{top - 1} for palette '{self.palette.name}' "
+                f"({self.palette.n} categories) of this checkpoint; got {int(labels.min())}..{int(labels.max())}."
+            )
+        return labels.astype(np.int16, copy=False)
+
+    # ---- conveniences ---------------------------------------------------------------------------
+    def complete_labels(self, labels: np.ndarray, steps: int | None = None, sampler: str = "sde",
+                        seed: int = 0) -> np.ndarray:
+        return self.complete_many([labels], steps, sampler, seed)[0]
+
+    def complete_rgb(self, rgb: np.ndarray, steps: int | None = None, sampler: str = "sde", seed: int = 0) -> np.ndarray:
+        """Visual label map (H, W, 3) uint8 in the checkpoint's palette -> completed visual map."""
+        labels = rgb_to_labels(rgb, self.palette)
+        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed), self.palette)
+
+    def complete_tensor(self, map_tensor: np.ndarray, steps: int | None = None, sampler: str = "sde",
+                        seed: int = 0) -> np.ndarray:
+        """(n+4, H, W) map tensor -> L^P = [S^P (n), C^P (2: obstacle, free/explored)] float32."""
+        arr = np.asarray(map_tensor)
+        if hasattr(map_tensor, "detach"):
+            arr = map_tensor.detach().cpu().numpy()
+        n = self.palette.n
+        if arr.ndim != 3 or arr.shape[0] != n + 4:
+            raise PlmdError(
+                f"the map tensor must have shape ({n + 4}, H, W) for palette '{self.palette.name}' "
+                f"({n} categories + 4), got {tuple(arr.shape)}."
+            )
+        labels = tensor_to_labels(arr)
+        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed), n)[: n + 2]
+
+    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0) -> list[np.ndarray]:
+        n = self.palette.n
+        labels = [tensor_to_labels(np.asarray(t)) for t in tensors]
+        return [labels_to_tensor(p, n)[: n + 2] for p in self.complete_many(labels, steps, sampler, seed)]

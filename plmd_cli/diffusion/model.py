@@ -1,0 +1,168 @@
+"""The model bundle: variant, the two denoisers, the SDE, and label grid <-> image conversions.
+
+A variant names what the main chain diffuses and what (if anything) guides it:
+
+| variant        | main chain            | guide chain (own SDE + net)        | paper            |
+|----------------|-----------------------|------------------------------------|------------------|
+| `plmd`         | semantic visual map   | obstacle visual map, fused by SPADE | PLMD             |
+| `ir-sde`       | combined label map    | none                               | w/o G_phi, IR-SDE|
+| `no-obstacle`  | semantic visual map   | none                               | w/o obstacle map |
+| `strdiffusion` | combined label map    | grayscale of the combined map      | StrDiffusion     |
+
+Images are float in [0, 1]; white is unknown. Decoding snaps each pixel to the nearest colour the
+representation can draw, so it never produces a colour outside the palette.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass, field
+
+import torch
+from torch import nn
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.diffusion.nets import ARCHITECTURES, FUSIONS, NetConfig, UNet
+from plmd_cli.diffusion.sde import SCHEDULES, MeanRevertingSDE
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, Palette
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    main: str  # "semantic" | "combined"
+    guide: str | None  # "obstacle" | "gray" | None
+
+
+VARIANTS: dict[str, VariantSpec] = {
+    "plmd": VariantSpec(main="semantic", guide="obstacle"),
+    "ir-sde": VariantSpec(main="combined", guide=None),
+    "no-obstacle": VariantSpec(main="semantic", guide=None),
+    "strdiffusion": VariantSpec(main="combined", guide="gray"),
+}
+CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    variant: str = "plmd"
+    arch: str = "small"
+    fusion: str = "spade"
+    resolution: int = 128
+    T: int = 100
+    max_sigma: float = 30 / 255
+    schedule: str = "cosine"
+    eps: float = 0.005
+
+    def validate(self) -> "ModelConfig":
+        if self.variant not in VARIANTS:
+            raise PlmdError(f"unknown variant '{self.variant}'; choose one of {', '.join(VARIANTS)}.")
+        if self.arch not in ARCHITECTURES:
+            raise PlmdError(f"unknown architecture '{self.arch}'; choose one of {', '.join(ARCHITECTURES)}.")
+        if self.fusion not in FUSIONS:
+            raise PlmdError(f"unknown fusion '{self.fusion}'; choose one of {', '.join(FUSIONS)}.")
+        if self.schedule not in SCHEDULES:
+            raise PlmdError(f"unknown schedule '{self.schedule}'; choose one of {', '.join(SCHEDULES)}.")
+        factor = 2 ** (len(ARCHITECTURES[self.arch]["mults"]) - 1)
+        if self.resolution < factor or self.resolution % factor:
+            raise PlmdError(f"--resolution {self.resolution} must be a positive multiple of {factor} for arch '{self.arch}'.")
+        if self.T < 1:
+            raise PlmdError("T must be at least 1.")
+        return self
+
+    @property
+    def spec(self) -> VariantSpec:
+        return VARIANTS[self.variant]
+
+    def guide_net_config(self) -> NetConfig | None:
+        if self.spec.guide is None:
+            return None
+        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0, **ARCHITECTURES[self.arch])
+
+    def main_net_config(self) -> NetConfig:
+        g = CHANNELS[self.spec.guide] if self.spec.guide else 0
+        return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion,
+                         **ARCHITECTURES[self.arch])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ---- label grids <-> images -------------------------------------------------------------------
+
+
+class Codec:
+    """Label grid (B, H, W) long <-> the variant's images (B, C, H, W) in [0, 1]."""
+
+    def __init__(self, palette: Palette, spec: VariantSpec):
+        self.palette, self.spec = palette, spec
+        colors = torch.from_numpy(palette.label_colors()).float() / 255.0  # (K, 3), row = label
+        white = torch.ones(3)
+        sem = colors.clone()
+        sem[:CATEGORY_BASE] = white
+        obs = colors.clone()
+        obs[CATEGORY_BASE:] = colors[OBSTACLE]
+        gray = (colors @ torch.tensor([0.299, 0.587, 0.114]))[:, None]
+        self.luts = {"combined": colors, "semantic": sem, "obstacle": obs, "gray": gray}
+        k = colors.shape[0]
+        # Decoding candidates: (colours, label each decodes to).
+        cats = torch.arange(CATEGORY_BASE, k)
+        self.candidates = {
+            "combined": (colors, torch.arange(k)),
+            "semantic": (torch.cat([white[None], colors[CATEGORY_BASE:]]), torch.cat([torch.tensor([UNKNOWN]), cats])),
+            "obstacle": (torch.stack([white, colors[FREE], colors[OBSTACLE]]), torch.tensor([UNKNOWN, FREE, OBSTACLE])),
+        }
+
+    def image(self, labels: torch.Tensor, kind: str) -> torch.Tensor:
+        lut = self.luts[kind].to(labels.device)
+        return lut[labels.long()].permute(0, 3, 1, 2).contiguous()
+
+    def main(self, labels: torch.Tensor) -> torch.Tensor:
+        return self.image(labels, self.spec.main)
+
+    def guide(self, labels: torch.Tensor) -> torch.Tensor | None:
+        return None if self.spec.guide is None else self.image(labels, self.spec.guide)
+
+    def nearest(self, img: torch.Tensor, kind: str) -> torch.Tensor:
+        colors, labels = (t.to(img.device) for t in self.candidates[kind])
+        d = ((img[:, None] - colors[None, :, :, None, None]) ** 2).sum(2)  # (B, K, H, W)
+        return labels[d.argmin(1)]
+
+    def decode(self, main_img: torch.Tensor, guide_img: torch.Tensor | None) -> torch.Tensor:
+        """Images -> label grid (B, H, W) long; cells a variant cannot say anything about stay unknown."""
+        main = self.nearest(main_img.float(), self.spec.main)
+        if self.spec.main == "combined":
+            return main
+        if self.spec.guide == "obstacle":
+            return torch.where(main >= CATEGORY_BASE, main, self.nearest(guide_img.float(), "obstacle"))
+        return main  # semantic only (no-obstacle): categories, unknown elsewhere
+
+
+# ---- the bundle --------------------------------------------------------------------------------
+
+
+class PlmdModel(nn.Module):
+    """Guide denoiser (or None), main denoiser, and the SDE both run on (one schedule each, shared)."""
+
+    def __init__(self, cfg: ModelConfig, palette: Palette):
+        super().__init__()
+        self.cfg = cfg.validate()
+        self.palette = palette
+        self.codec = Codec(palette, cfg.spec)
+        self.sde = MeanRevertingSDE(T=cfg.T, max_sigma=cfg.max_sigma, schedule=cfg.schedule, eps=cfg.eps)
+        gcfg = cfg.guide_net_config()
+        self.guide_net = UNet(gcfg) if gcfg else None
+        self.main_net = UNet(cfg.main_net_config())
+
+    @property
+    def has_guide(self) -> bool:
+        return self.guide_net is not None
+
+    def with_nets(self, guide_net: nn.Module | None = None, main_net: nn.Module | None = None) -> "PlmdModel":
+        """A shallow copy that uses other weights (e.g. EMA copies) for sampling."""
+        other = copy.copy(self)
+        other._modules = dict(self._modules)
+        if guide_net is not None:
+            other._modules["guide_net"] = guide_net
+        if main_net is not None:
+            other._modules["main_net"] = main_net
+        return other

@@ -1,0 +1,87 @@
+"""The reverse chains, written out: obstacle (guide) step, then semantic (main) step, in lockstep.
+
+With steps == T the chains take IR-SDE's Euler-Maruyama steps (`sde`) or probability-flow ODE
+steps (`ode`). With fewer steps they jump along a strided grid t -> s using the x0 implied by the
+predicted noise: `sde` samples the exact bridge p(x_s | x_t, x0_hat), `ode` takes the
+deterministic DDIM-style jump. The main network at time t sees the guide state at the next grid
+time s (t-1 without striding), which is what it was trained on.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import torch
+
+from plmd_cli.diffusion.model import PlmdModel
+
+SAMPLERS = ("sde", "ode")
+
+
+def timesteps(T: int, steps: int | None) -> list[int]:
+    """Descending grid from T to 0 with `steps` jumps (T when None)."""
+    steps = T if steps is None else max(1, min(int(steps), T))
+    grid = np.unique(np.round(np.linspace(0, T, steps + 1)).astype(int))[::-1]
+    return [int(v) for v in grid]
+
+
+def _randn(like: torch.Tensor, generator) -> torch.Tensor:
+    """Standard normal noise shaped like `like`; `generator` may be a list, one per batch item.
+
+    Drawn on the CPU so a seed gives the same chain on every device.
+    """
+    if isinstance(generator, (list, tuple)):
+        parts = [torch.randn(like.shape[1:], generator=g, dtype=torch.float32) for g in generator]
+        return torch.stack(parts).to(like.device, like.dtype)
+    return torch.randn(like.shape, generator=generator, dtype=torch.float32).to(like.device, like.dtype)
+
+
+def _step(sde, net, x, mu, t, s, sampler, guide, generator):
+    noise_pred = net(x, mu, t, guide) if guide is not None else net(x, mu, t)
+    if t - s == 1:
+        score = sde.score_from_noise(noise_pred, t)
+        if sampler == "ode":
+            return sde.reverse_ode_step(x, score, t, mu)
+        return sde.reverse_sde_step(x, score, t, mu, _randn(x, generator) if s > 0 else None)
+    z = _randn(x, generator) if sampler == "sde" and s > 0 else None
+    return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0))  # images live in [0, 1]
+
+
+@torch.inference_mode()
+def sample_chains(
+    model: PlmdModel,
+    mu_main: torch.Tensor,
+    mu_guide: torch.Tensor | None,
+    steps: int | None = None,
+    sampler: str = "sde",
+    generator=None,  # a torch.Generator, or a list of them (one per batch item)
+    on_step: Callable[[int], None] | None = None,
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Run both chains from x_T = mu + lambda z; returns (main, guide) images clamped to [0, 1]."""
+    if sampler not in SAMPLERS:
+        raise ValueError(f"unknown sampler {sampler!r}")
+    sde = model.sde
+    x = mu_main + sde.max_sigma * _randn(mu_main, generator)
+    c = None
+    if model.has_guide:
+        c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
+    grid = timesteps(sde.T, steps)
+    for t, s in zip(grid[:-1], grid[1:]):
+        if c is not None:
+            c = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
+        x = _step(sde, model.main_net, x, mu_main, t, s, sampler, c, generator)
+        if on_step is not None:
+            on_step(t)
+    return x.clamp(0, 1), (c.clamp(0, 1) if c is not None else None)
+
+
+@torch.inference_mode()
+def sample_guide_chain(model: PlmdModel, mu_guide: torch.Tensor, steps=None, sampler="sde", generator=None):
+    """The guide chain alone (validation of the obstacle stage)."""
+    sde = model.sde
+    c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
+    grid = timesteps(sde.T, steps)
+    for t, s in zip(grid[:-1], grid[1:]):
+        c = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
+    return c.clamp(0, 1)

@@ -1,0 +1,441 @@
+"""Two-stage training (paper 3.2): the guide (obstacle) network first, then, with it frozen, the
+main (semantic) network conditioned on the guide chain's state at tau-1.
+
+Loss (IR-SDE's maximum-likelihood objective): L1 between the noise-free reverse-SDE step taken
+with the predicted noise and the optimal reverse state x*_{t-1}.
+
+The guide state c_{tau-1} the main network sees during training (`guide_state`):
+- `model` (default): draw c_tau from the obstacle SDE's marginal around the true c, then take one
+  stochastic reverse step with the frozen G_phi. This is exactly the kind of state the semantic
+  network receives at inference (a G_phi-produced chain state carrying G_phi's own errors and the
+  chain's noise level), for the price of one no-grad guide evaluation per batch.
+- `marginal`: draw c_{tau-1} from the marginal around the true c (what a perfect G_phi would
+  produce); cheaper, but hides G_phi's errors from the semantic network.
+
+Determinism and exact resume: every random draw of step k (batch indices, augmentation, t, noise)
+comes from a generator seeded with (seed, stage, k), and the global batch is drawn in full and
+sliced per rank, so N steps + resume + N steps == 2N steps, and DDP over W ranks equals one
+process on the same global batch.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.data.torch_dataset import LabelMapPairs
+from plmd_cli.diffusion.checkpoint import (
+    TRAIN_STATE,
+    _check_file,
+    load_model_state,
+    load_train_state,
+    read_checkpoint_config,
+    save_checkpoint,
+)
+from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.diffusion.sample import sample_chains, sample_guide_chain
+from plmd_cli.labelmap import UNKNOWN
+
+STAGES = ("obstacle", "semantic", "all")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    data: str
+    out: str
+    variant: str = "plmd"
+    stage: str = "all"
+    steps: int = 2000  # per stage
+    batch_size: int = 8  # global, over all DDP ranks
+    resolution: int = 0  # 0 = the dataset's
+    arch: str = "small"
+    fusion: str = "spade"
+    T: int = 100
+    max_sigma: float = 30 / 255
+    schedule: str = "cosine"
+    eps: float = 0.005
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.99)
+    ema_decay: float = 0.999
+    grad_clip: float = 1.0
+    guide_state: str = "model"
+    augment: bool = True
+    amp: bool = True  # CUDA only; ignored on CPU
+    device: str = "auto"
+    seed: int = 0
+    ckpt_every: int = 500
+    val_every: int = 500
+    val_pairs: int = 4
+    val_steps: int = 25  # sampling steps for the validation PSNR
+    resume: bool = False
+    max_bad_steps: int = 20  # consecutive non-finite steps before giving up
+
+    def model_config(self, resolution: int) -> ModelConfig:
+        return ModelConfig(variant=self.variant, arch=self.arch, fusion=self.fusion, resolution=resolution,
+                           T=self.T, max_sigma=self.max_sigma, schedule=self.schedule, eps=self.eps).validate()
+
+
+# ---- distributed ------------------------------------------------------------------------------
+
+
+@dataclass
+class Dist:
+    rank: int = 0
+    world: int = 1
+    device: torch.device = torch.device("cpu")
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def _resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        dev = torch.device(name)
+    except RuntimeError:
+        raise PlmdError(f"--device {name!r} is not a torch device; use cpu, cuda, cuda:0 or auto.") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise PlmdError(f"--device {name} was asked for but CUDA is not available; use --device cpu.")
+    return dev
+
+
+def setup_dist(device: str) -> Dist:
+    """Detect torchrun's environment; gloo on CPU, nccl on GPU."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    dev = _resolve_device(device)
+    if world <= 1:
+        return Dist(0, 1, dev)
+    import torch.distributed as dist
+
+    rank = int(os.environ["RANK"])
+    if dev.type == "cuda":
+        local = int(os.environ.get("LOCAL_RANK", rank))
+        dev = torch.device("cuda", local)
+        torch.cuda.set_device(dev)
+    if not dist.is_initialized():
+        dist.init_process_group("nccl" if dev.type == "cuda" else "gloo", rank=rank, world_size=world)
+    return Dist(rank, world, dev)
+
+
+# ---- per-step randomness --------------------------------------------------------------------
+
+
+def step_generator(seed: int, stage: str, step: int) -> torch.Generator:
+    mix = np.random.SeedSequence([seed, STAGES.index(stage), step]).generate_state(1)[0]
+    return torch.Generator().manual_seed(int(mix))
+
+
+def augment_labels(labels: torch.Tensor, rot: torch.Tensor, flip: torch.Tensor) -> torch.Tensor:
+    """Per-item rot90 (k quarter turns) and horizontal flip of (B, 2, H, W) label stacks."""
+    out = []
+    for i in range(labels.shape[0]):
+        x = torch.rot90(labels[i], int(rot[i]), dims=(-2, -1))
+        out.append(torch.flip(x, dims=(-1,)) if flip[i] else x)
+    return torch.stack(out)
+
+
+@dataclass
+class Batch:
+    target: torch.Tensor  # (b, H, W) long
+    input: torch.Tensor
+    t: torch.Tensor  # (b,)
+    noise_main: torch.Tensor
+    noise_guide: torch.Tensor | None
+    z_guide: torch.Tensor | None
+
+
+def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str, step: int, dist: Dist) -> Batch:
+    """The global batch of `step`, drawn in full from its own generator; this rank's slice."""
+    g = step_generator(cfg.seed, stage, step)
+    B, R = cfg.batch_size, ds.resolution
+    idx = torch.randint(len(ds), (B,), generator=g)
+    rot = torch.randint(4, (B,), generator=g)
+    flip = torch.randint(2, (B,), generator=g)
+    t = torch.randint(1, model.sde.T + 1, (B,), generator=g)
+    c_main = model.codec.luts[model.cfg.spec.main].shape[1]
+    noise_main = torch.randn((B, c_main, R, R), generator=g)
+    noise_guide = z_guide = None
+    if model.has_guide:
+        c_guide = model.codec.luts[model.cfg.spec.guide].shape[1]
+        noise_guide = torch.randn((B, c_guide, R, R), generator=g)
+        z_guide = torch.randn((B, c_guide, R, R), generator=g)
+    b = B // dist.world
+    sl = slice(dist.rank * b, (dist.rank + 1) * b)
+    pairs = [ds.labels(int(i)) for i in idx[sl]]
+    labels = torch.stack([torch.from_numpy(np.stack(p).astype(np.int64)) for p in pairs])  # (b, 2, R, R)
+    if cfg.augment:
+        labels = augment_labels(labels, rot[sl], flip[sl])
+    dev = dist.device
+    opt = lambda x: None if x is None else x[sl].to(dev)  # noqa: E731
+    return Batch(labels[:, 0].to(dev), labels[:, 1].to(dev), t[sl].to(dev), noise_main[sl].to(dev),
+                 opt(noise_guide), opt(z_guide))
+
+
+# ---- losses -----------------------------------------------------------------------------------
+
+
+def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None) -> torch.Tensor:
+    """L1 between the noise-free reverse step with the predicted noise and x*_{t-1}."""
+    xt = sde.sample_xt(x0, mu, t, noise)
+    pred = net(xt, mu, t, guide) if guide is not None else net(xt, mu, t)
+    score = sde.score_from_noise(pred.float(), t)
+    x_prev = sde.reverse_sde_step(xt, score, t, mu)
+    return F.l1_loss(x_prev, sde.optimal_reverse_state(xt, x0, mu, t))
+
+
+@torch.no_grad()
+def guide_state_for_training(model: PlmdModel, batch: Batch, mode: str) -> torch.Tensor:
+    """c_{tau-1} for the main network (see the module docstring for why `model` is the default)."""
+    sde, codec = model.sde, model.codec
+    c0, mu_c = codec.guide(batch.target), codec.guide(batch.input)
+    if mode == "marginal":
+        return sde.sample_xt(c0, mu_c, batch.t - 1, batch.noise_guide)
+    ct = sde.sample_xt(c0, mu_c, batch.t, batch.noise_guide)
+    score = sde.score_from_noise(model.guide_net(ct, mu_c, batch.t).float(), batch.t)
+    # No noise on the last step (t = 1), as in sampling.
+    z = batch.z_guide * (batch.t > 1).view(-1, 1, 1, 1).to(batch.z_guide.dtype)
+    return sde.reverse_sde_step(ct, score, batch.t, mu_c, z)
+
+
+def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, guide_state: str) -> torch.Tensor:
+    sde, codec = model.sde, model.codec
+    if stage == "obstacle":
+        return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide)
+    guide = guide_state_for_training(model, batch, guide_state) if model.has_guide else None
+    return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide)
+
+
+# ---- validation -------------------------------------------------------------------------------
+
+
+def masked_psnr(pred: torch.Tensor, target: torch.Tensor, unknown: torch.Tensor) -> float:
+    """PSNR (MAX = 1) over unknown pixels of (B, C, H, W) images; `unknown` is (B, 1, H, W) bool."""
+    m = unknown.expand_as(pred).float()
+    mse = (((pred - target) ** 2) * m).sum() / m.sum().clamp(min=1)
+    return float(10 * torch.log10(1.0 / mse.clamp(min=1e-10)))
+
+
+@torch.no_grad()
+def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, device) -> dict:
+    """Loss on the first val pairs at fixed t/noise, and PSNR of full sampling on them."""
+    n = min(cfg.val_pairs, len(ds))
+    pairs = [ds.labels(i) for i in range(n)]
+    target = torch.stack([torch.from_numpy(p[0].astype(np.int64)) for p in pairs]).to(device)
+    inp = torch.stack([torch.from_numpy(p[1].astype(np.int64)) for p in pairs]).to(device)
+    g = torch.Generator().manual_seed(cfg.seed + 12345)
+    R, codec = ds.resolution, model.codec
+    t = torch.randint(1, model.sde.T + 1, (n,), generator=g).to(device)
+    cm = codec.luts[model.cfg.spec.main].shape[1]
+    cg = codec.luts[model.cfg.spec.guide].shape[1] if model.has_guide else 1
+    batch = Batch(target, inp, t, torch.randn((n, cm, R, R), generator=g).to(device),
+                  torch.randn((n, cg, R, R), generator=g).to(device), torch.randn((n, cg, R, R), generator=g).to(device))
+    net = model.guide_net if stage == "obstacle" else model.main_net
+    loss = float(stage_loss(model, net, stage, batch, cfg.guide_state))
+    unknown = (inp == UNKNOWN)[:, None]
+    gen = torch.Generator().manual_seed(cfg.seed)
+    if stage == "obstacle":
+        c = sample_guide_chain(model, codec.guide(inp), cfg.val_steps, "sde", gen)
+        psnr = masked_psnr(c, codec.guide(target), unknown)
+    else:
+        x, c = sample_chains(model, codec.main(inp), codec.guide(inp), cfg.val_steps, "sde", gen)
+        labels = torch.where(inp != UNKNOWN, inp, codec.decode(x, c))
+        psnr = masked_psnr(codec.image(labels, "combined"), codec.image(target, "combined"), unknown)
+    return {"val_loss": round(loss, 6), "val_psnr": round(psnr, 3)}
+
+
+# ---- the loop ---------------------------------------------------------------------------------
+
+
+def _stages(cfg: TrainConfig, model: PlmdModel) -> list[str]:
+    if cfg.stage not in STAGES:
+        raise PlmdError(f"--stage {cfg.stage!r} is not one of {', '.join(STAGES)}.")
+    if not model.has_guide:
+        if cfg.stage == "obstacle":
+            raise PlmdError(f"variant '{cfg.variant}' has no obstacle/guide network; use --stage semantic or all.")
+        return ["semantic"]
+    return ["obstacle", "semantic"] if cfg.stage == "all" else [cfg.stage]
+
+
+def _net_of(model: PlmdModel, stage: str) -> nn.Module:
+    return model.guide_net if stage == "obstacle" else model.main_net
+
+
+def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] | None = None) -> dict:
+    """Train the requested stage(s) and write the checkpoint folder; returns the training summary."""
+    if cfg.steps < 1 or cfg.batch_size < 1:
+        raise PlmdError("--steps and --batch-size must be at least 1.")
+    dist = setup_dist(cfg.device)
+    if cfg.batch_size % dist.world:
+        raise PlmdError(f"--batch-size {cfg.batch_size} must be divisible by the {dist.world} DDP processes.")
+    if cfg.guide_state not in ("model", "marginal"):
+        raise PlmdError("guide_state must be 'model' or 'marginal'.")
+    torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
+    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None)
+    try:
+        val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution)
+    except PlmdError:
+        val = None  # a dataset without a val split still trains; validation is skipped
+    model = PlmdModel(cfg.model_config(ds.resolution), ds.palette)
+    out = Path(cfg.out)
+    summary: dict = {"train_config": _jsonable_config(cfg), "dataset": str(cfg.data),
+                     "dataset_pairs": {"train": len(ds), "val": len(val) if val else 0}, "stages": {}}
+    ema_model = copy.deepcopy(model)
+    start: dict = {}
+    stages = _stages(cfg, model)
+    if cfg.resume or (stages == ["semantic"] and model.has_guide):
+        summary, start = _restore(out, cfg, model, ema_model, summary, stages, required=cfg.resume)
+    model.to(dist.device)
+    ema_model.to(dist.device)
+
+    for stage in stages:
+        if summary["stages"].get(stage, {}).get("done"):
+            continue
+        if stage == "semantic" and model.has_guide:
+            if not summary["stages"].get("obstacle", {}).get("done"):
+                raise PlmdError(f"{out} has no trained obstacle network; run `plmd train --stage obstacle` first (same --out).")
+            # The frozen G_phi is the EMA obstacle network, the one sampling uses.
+            model.guide_net.load_state_dict(ema_model.guide_net.state_dict())
+        _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, start.get(stage), on_progress)
+    if dist.world > 1:
+        torch.distributed.barrier()
+    return summary
+
+
+def _jsonable_config(cfg: TrainConfig) -> dict:
+    d = asdict(cfg)
+    d["betas"] = list(cfg.betas)
+    return d
+
+
+def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, required: bool):
+    """Load weights (and the resume state) of an earlier run into model / ema_model."""
+    from safetensors.torch import load_file
+
+    if not (out / "config.json").exists():
+        if required:
+            raise PlmdError(f"--resume: {out} holds no checkpoint to resume from; drop --resume to start fresh.")
+        return summary, {}
+    ck = read_checkpoint_config(out)
+    if ck["model"] != model.cfg.to_dict():
+        diff = sorted(k for k in ck["model"] if ck["model"][k] != model.cfg.to_dict().get(k))
+        raise PlmdError(f"{out} was trained with a different model configuration ({', '.join(diff)}); use another --out.")
+    if ck.get("palette_sha256") != model.palette.sha256:
+        raise PlmdError(f"{out} was trained with another palette than the dataset's; use another --out.")
+    _check_file(out, ck, "model.safetensors")
+    state = load_file(str(out / "model.safetensors"))
+    old = ck.get("training", {}).get("stages", {})
+    if not cfg.resume:
+        # Stage 2 on its own: take the trained obstacle network, start the semantic one fresh.
+        guide = {k: v for k, v in state.items() if k.startswith("guide.")}
+        fresh = {f"main.{k}": v for k, v in model.main_net.state_dict().items()}
+        load_model_state(model, {**guide, **fresh}, out / "model.safetensors")
+        load_model_state(ema_model, {**guide, **fresh}, out / "model.safetensors")
+        if "obstacle" in old:
+            summary["stages"]["obstacle"] = old["obstacle"]
+        return summary, {}
+    load_model_state(model, state, out / "model.safetensors")
+    load_model_state(ema_model, state, out / "model.safetensors")
+    summary["stages"] = old
+    for st in stages:  # a larger --steps re-opens a finished stage
+        info = summary["stages"].get(st)
+        if info and info.get("done") and info.get("steps_done", 0) < cfg.steps:
+            info["done"] = False
+    start = {}
+    if (out / TRAIN_STATE).exists():
+        ts = load_train_state(out, ck)
+        st = ts["stage"]
+        if st in stages and not summary["stages"].get(st, {}).get("done"):
+            start[st] = ts
+            _net_of(model, st).load_state_dict(ts["net"])
+    return summary, start
+
+
+def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_state, on_progress):
+    net = _net_of(model, stage)
+    ema_net = _net_of(ema_model, stage)
+    for p in model.parameters():
+        p.requires_grad_(False)
+    for p in net.parameters():
+        p.requires_grad_(True)
+    model.eval()
+    net.train()
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, betas=cfg.betas)
+    use_amp = cfg.amp and dist.device.type == "cuda"
+    amp_dtype = torch.bfloat16 if use_amp and torch.cuda.is_bf16_supported() else torch.float16
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp and amp_dtype == torch.float16)
+    step0 = 0
+    info = summary["stages"].setdefault(stage, {"steps_done": 0, "done": False, "history": []})
+    if resume_state is not None:
+        opt.load_state_dict(resume_state["opt"])
+        scaler.load_state_dict(resume_state["scaler"]) if resume_state.get("scaler") else None
+        step0 = int(resume_state["step"])
+        info.update(resume_state["info"])
+    elif info.get("steps_done", 0) > 0:
+        # Finished earlier with fewer steps and --resume asked for more: continue from the EMA weights.
+        step0 = int(info["steps_done"])
+        net.load_state_dict(ema_net.state_dict())
+    train_net: Callable = net
+    if dist.world > 1:
+        from torch.nn.parallel import DistributedDataParallel as DDP
+
+        train_net = DDP(net, device_ids=[dist.device.index] if dist.device.type == "cuda" else None)
+
+    bad = 0
+    t_start, last_loss = time.perf_counter(), float("nan")
+    losses: list[float] = []
+    for step in range(step0, cfg.steps):
+        batch = draw_batch(ds, model, cfg, stage, step, dist)
+        with torch.autocast(dist.device.type, dtype=amp_dtype, enabled=use_amp):
+            loss = stage_loss(model, train_net, stage, batch, cfg.guide_state)
+        opt.zero_grad(set_to_none=True)
+        scaler.scale(loss).backward()
+        scaler.unscale_(opt)
+        # The norm is computed from DDP-averaged gradients, so every rank takes the same decision.
+        gnorm = torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)
+        if not torch.isfinite(gnorm) or not torch.isfinite(loss.detach()):
+            bad += 1
+            opt.zero_grad(set_to_none=True)
+            scaler.update()
+            if bad >= cfg.max_bad_steps:
+                raise PlmdError(f"training diverged: {bad} consecutive steps with non-finite loss or gradients; lower --lr.")
+            continue
+        bad = 0
+        scaler.step(opt)
+        scaler.update()
+        with torch.no_grad():
+            for pe, p in zip(ema_net.parameters(), net.parameters()):
+                pe.lerp_(p, 1 - cfg.ema_decay)
+        last_loss = float(loss.detach())
+        losses.append(last_loss)
+        done = step + 1
+        info["steps_done"] = done
+        status = {"loss": last_loss}
+        if val is not None and dist.main and (done % cfg.val_every == 0 or done == cfg.steps):
+            metrics = validate(ema_model, val, stage, cfg, dist.device)
+            info["history"].append({"step": done, "train_loss": round(float(np.mean(losses)), 6), **metrics})
+            losses = []
+            status.update(metrics)
+        if done % cfg.ckpt_every == 0 or done == cfg.steps:
+            info["done"] = done == cfg.steps
+            info["final_loss"] = round(last_loss, 6)
+            info["seconds"] = round(info.get("seconds", 0.0) + time.perf_counter() - t_start, 2)
+            t_start = time.perf_counter()
+            if dist.main:
+                state = {"stage": stage, "step": done, "net": {k: v.cpu() for k, v in net.state_dict().items()},
+                         "opt": opt.state_dict(), "scaler": scaler.state_dict(), "info": copy.deepcopy(info)}
+                save_checkpoint(cfg.out, ema_model, summary, state)
+        if on_progress is not None and dist.main:
+            on_progress(stage, done, cfg.steps, status)
