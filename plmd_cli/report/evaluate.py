@@ -229,11 +229,6 @@ def _load_completer(checkpoint: str, ds: Dataset):
             f"checkpoint {checkpoint} uses palette '{pal.name}' but dataset {ds.root} uses "
             f"'{ds.palette.name}'; evaluate on data collected with the checkpoint's palette."
         )
-    if ds.resolution and int(completer.resolution) != ds.resolution:
-        raise PlmdError(
-            f"checkpoint {checkpoint} works at {completer.resolution}x{completer.resolution} but dataset "
-            f"{ds.root} is {ds.resolution}x{ds.resolution}; use a matching checkpoint or dataset."
-        )
     return completer
 
 
@@ -248,6 +243,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
     preds: dict[str, np.ndarray] = {}
     record = {"id": pair["id"], "scene": pair.get("scene"), "reference": kind,
               "observed_fraction": float((inp != UNKNOWN).mean()), "region_cells": int(region.sum()),
+              "metres_per_pixel": mpp,
               "variants": {}}
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
     for v in variants:
@@ -303,10 +299,12 @@ def evaluate(
         raise PlmdError(f"{ds.root} has no '{cfg.split}' pairs; its splits are {', '.join(map(str, splits)) or 'none'}.")
     if cfg.limit is not None:
         pairs = pairs[: cfg.limit]
-    mpp, mpp_source = (cfg.metres_per_pixel, "argument") if cfg.metres_per_pixel else ds.metres_per_pixel()
+    scales = {p["id"]: ((cfg.metres_per_pixel, "argument") if cfg.metres_per_pixel else ds.metres_per_pixel(p))
+              for p in pairs}
+    sources = sorted({src for _, src in scales.values()})
 
-    config_doc = {"config": asdict(cfg), "variants": list(variants), "metres_per_pixel": mpp,
-                  "metres_per_pixel_source": mpp_source, "pairs": [p["id"] for p in pairs]}
+    config_doc = {"config": asdict(cfg), "variants": list(variants),
+                  "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"
     if config_path.exists():
@@ -339,7 +337,7 @@ def evaluate(
         for pair in pairs:
             if pair["id"] in done:
                 continue
-            record = evaluate_pair(pair, ds, variants, cfg, mpp, index, completer,
+            record = evaluate_pair(pair, ds, variants, cfg, scales[pair["id"]][0], index, completer,
                                    examples_dir if pair["id"] in example_ids else None)
             append_jsonl(records_path, record)
             done[pair["id"]] = record
@@ -360,6 +358,9 @@ def evaluate(
         "boundary_tolerance_cells": cfg.boundary_tolerance,
         "psnr_cap_db": 100.0,
         "aggregate": aggregate(records, variants),
+        "warnings": ([f"the map scale is unknown for {sum(src == 'default' for _, src in scales.values())} pair(s); "
+                      "goal hits assume 0.05 m per pixel (pass --metres-per-pixel)"]
+                     if "default" in sources else []),
         "timing": {"pairs_computed": computed, "seconds": elapsed,
                    "pairs_per_s": computed / elapsed if computed and elapsed > 0 else None},
         "records": records,

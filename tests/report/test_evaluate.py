@@ -135,4 +135,43 @@ def test_bad_datasets_exit_1(tmp_path, capsys):
     with open(data / "manifest.jsonl", "a") as f:
         f.write(json.dumps({"id": "x", "split": "val"}) + "\n")
     code, _, err = run(capsys, "evaluate", "--data", data, "--out", tmp_path / "r")
-    assert code == 1 and "checksum" in err
+    assert code == 1 and "does not match" in err
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    """An untrained tiny model: real loading and sampling, meaningless completions."""
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    from plmd_cli.diffusion.checkpoint import save_checkpoint
+    from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+    from plmd_cli.labelmap import load_palette
+
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=32, T=4), load_palette("plmd"))
+    return save_checkpoint(tmp_path_factory.mktemp("ckpt") / "tiny", model, {"steps": 0})
+
+
+def test_model_variant_runs_through_the_real_completer(toy, tiny_checkpoint, tmp_path, capsys):
+    out = tmp_path / "run"
+    code, stdout, _ = run(capsys, "evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", out,
+                          "--variants", "plmd,free", "--steps", "2", "--json")
+    assert code == 0
+    doc = json.loads((out / "evaluation.json").read_text())
+    assert set(doc["aggregate"]) == {"plmd", "free"} and doc["aggregate"]["plmd"]["pairs"] == 4
+    for rec in doc["records"]:
+        assert rec["variants"]["plmd"]["psnr"] is not None
+    # Observations stay anchored: the model's prediction equals the input on observed cells.
+    from plmd_cli.labelmap import read_label_map
+
+    ds = open_dataset(toy)
+    pid = doc["records"][0]["id"]
+    pred = read_label_map(out / "examples" / f"{pid}_plmd.png", ds.palette)
+    inp = ds.read(next(p for p in ds.records if p["id"] == pid), "input")
+    assert (pred[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
+
+
+def test_checkpoint_with_another_palette_is_rejected(tiny_checkpoint, tmp_path, capsys):
+    data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1, palette="semexp")
+    code, _, err = run(capsys, "evaluate", "--data", data, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "r")
+    assert code == 1 and "palette" in err

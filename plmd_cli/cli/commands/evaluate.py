@@ -95,6 +95,8 @@ def register(app: typer.Typer) -> None:
             console.print(f"PSNR in dB on unknown cells (PSNR all: whole map); bF1 tolerance "
                           f"{doc['boundary_tolerance_cells']} cells; goal hit: best cluster within 1 m of a "
                           f"hidden goal ({trials} goal(s) hidden from the input).")
+            for w in doc.get("warnings", []):
+                console.print(f"[yellow]warning:[/] {w}")
             rate = doc["timing"]["pairs_per_s"]
             console.print(f"{rate:.2f} pairs/s" if rate else "all pairs were already scored (resumed)")
             console.print(f"wrote {out_dir / 'evaluation.json'}" + (f" and {doc['grid']}" if doc.get("grid") else ""))
