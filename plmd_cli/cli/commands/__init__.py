@@ -9,4 +9,6 @@ COMMAND_MODULES: list[str] = [
     "maps",
     "localize",
     "evaluate",
+    "train",
+    "complete",
 ]

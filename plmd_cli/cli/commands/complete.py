@@ -1,0 +1,88 @@
+"""`plmd complete`: complete a partial visual label map (or a folder of them) with a checkpoint."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+
+from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+from plmd_cli.core.errors import PlmdError
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("complete")
+    def complete_cmd(
+        src: Annotated[Path, typer.Argument(help="Partial visual label map (white = unknown), a map tensor, or a folder of them.")],
+        out: Annotated[Path, typer.Option("--out", help="Completed label map PNG (a folder when IN is a folder).")],
+        checkpoint: Annotated[Path, typer.Option("--checkpoint", help="Checkpoint folder from `plmd train`.")],
+        steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default T; fewer = strided schedule).")] = None,
+        sampler: Annotated[str, typer.Option(help="sde (stochastic) | ode (deterministic).")] = "sde",
+        vector: Annotated[Optional[Path], typer.Option("--vector", help="Also write L^P = [S^P, C^P] as .npz (a folder in folder mode).")] = None,
+        device: Annotated[str, typer.Option(help="cpu | cuda.")] = "cpu",
+        batch_size: Annotated[int, typer.Option("--batch-size", help="Maps completed together in folder mode.")] = 8,
+        snap: Annotated[bool, typer.Option("--snap", help="Map off-palette input colours to the nearest palette colour.")] = False,
+        seed: SeedOpt = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Fill the unknown cells of partial label maps; observed cells are kept exactly."""
+        import torch
+
+        from plmd_cli.diffusion.complete import Completer
+        from plmd_cli.labelmap import labels_to_tensor, read_label_map, write_label_map, write_map_tensor
+        from plmd_cli.labelmap.io import TENSOR_SUFFIXES
+
+        if sampler not in ("sde", "ode"):
+            raise PlmdError(f"--sampler must be sde or ode, got {sampler!r}.")
+        if not src.exists():
+            raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
+        completer = Completer.load(checkpoint, device=device, batch_size=batch_size)
+        pal = completer.palette
+        folder = src.is_dir()
+        if folder:
+            inputs = sorted(p for p in src.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES + TENSOR_SUFFIXES)
+            if not inputs:
+                raise PlmdError(f"{src} holds no .png/.jpg/.npy/.npz label maps.")
+            if out.exists() and not out.is_dir():
+                raise PlmdError(f"--out {out} must be a folder when IN is a folder.")
+            outputs = [out / (p.stem + ".png") for p in inputs]
+            vectors = [vector / (p.stem + ".npz") for p in inputs] if vector else [None] * len(inputs)
+        else:
+            if out.suffix.lower() != ".png":
+                raise PlmdError(f"--out {out} must be a .png file.")
+            if vector is not None and vector.suffix.lower() != ".npz":
+                raise PlmdError(f"--vector {vector} must be a .npz file.")
+            inputs, outputs, vectors = [src], [out], [vector]
+        maps = [read_label_map(p, pal, snap=snap) for p in inputs]
+
+        torch.manual_seed(seed)
+        t0 = time.perf_counter()
+        with progress("completing", len(maps), disable=len(maps) == 1) as advance:
+            # Noise is seeded per map position, so results do not depend on --batch-size.
+            preds = completer.complete_many(maps, steps, sampler, seed, on_batch=advance)
+        seconds = time.perf_counter() - t0
+        items = []
+        for p_in, p_out, p_vec, before, after in zip(inputs, outputs, vectors, maps, preds):
+            write_label_map(p_out, after, pal)
+            if p_vec is not None:
+                write_map_tensor(p_vec, labels_to_tensor(after, pal.n)[: pal.n + 2])
+            items.append({"input": str(p_in), "output": str(p_out), "vector": str(p_vec) if p_vec else None,
+                          "observed_fraction": round(float((before != 0).mean()), 4),
+                          "completed_fraction": round(float((after != 0).mean()), 4)})
+        result = {"checkpoint": str(checkpoint), "variant": completer.variant, "sampler": sampler,
+                  "steps": steps or completer.T, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
+                  "seconds_per_map": round(seconds / len(items), 3), "items": items}
+
+        def human() -> None:
+            for it in items:
+                console.print(f"{it['input']} -> {it['output']}  observed {it['observed_fraction']:.0%} "
+                              f"-> known {it['completed_fraction']:.0%}")
+            console.print(f"completed {len(items)} map(s) in {seconds:.2f} s "
+                          f"({seconds / len(items):.2f} s each, {result['steps']} steps, {sampler})")
+
+        emit(result, json_output, human)

@@ -1,0 +1,78 @@
+"""`plmd train`: two-stage PLMD training into a checkpoint folder (DDP under torchrun)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("train")
+    def train_cmd(
+        data: Annotated[Path, typer.Option("--data", help="Dataset folder (from `plmd collect`).")],
+        out: Annotated[Path, typer.Option("--out", help="Checkpoint folder to write (and resume from).")],
+        variant: Annotated[str, typer.Option(help="plmd | ir-sde | no-obstacle | strdiffusion.")] = "plmd",
+        stage: Annotated[str, typer.Option(help="obstacle | semantic | all (obstacle first, then semantic).")] = "all",
+        steps: Annotated[int, typer.Option(help="Optimisation steps per stage.")] = 2000,
+        batch_size: Annotated[int, typer.Option("--batch-size", help="Global batch size (split over DDP ranks).")] = 8,
+        resolution: Annotated[int, typer.Option(help="Training resolution in pixels; 0 = the dataset's.")] = 0,
+        arch: Annotated[str, typer.Option(help="Network size: tiny | small | medium | paper.")] = "small",
+        fusion: Annotated[str, typer.Option(help="Obstacle fusion of the semantic net: spade | cnn | attention.")] = "spade",
+        T: Annotated[int, typer.Option("--T", help="Diffusion steps of the SDE.")] = 100,
+        lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-4,
+        ema_decay: Annotated[float, typer.Option("--ema-decay", help="EMA decay of the saved weights.")] = 0.999,
+        guide_state: Annotated[str, typer.Option("--guide-state", help="How stage 2 gets c_{tau-1}: model | marginal.")] = "model",
+        device: Annotated[str, typer.Option(help="auto | cpu | cuda | cuda:N.")] = "auto",
+        ckpt_every: Annotated[int, typer.Option("--ckpt-every", help="Checkpoint every N steps.")] = 500,
+        val_every: Annotated[int, typer.Option("--val-every", help="Validate every N steps.")] = 500,
+        val_steps: Annotated[int, typer.Option("--val-steps", help="Sampling steps for the validation PSNR.")] = 25,
+        no_augment: Annotated[bool, typer.Option("--no-augment", help="Disable flip/rot90 augmentation.")] = False,
+        resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out exactly where it stopped.")] = False,
+        seed: SeedOpt = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Train the obstacle network, then the obstacle-conditioned semantic network."""
+        from plmd_cli.diffusion.train import TrainConfig, train
+
+        cfg = TrainConfig(
+            data=str(data), out=str(out), variant=variant, stage=stage, steps=steps, batch_size=batch_size,
+            resolution=resolution, arch=arch, fusion=fusion, T=T, lr=lr, ema_decay=ema_decay,
+            guide_state=guide_state, device=device, ckpt_every=ckpt_every, val_every=val_every,
+            val_steps=val_steps, augment=not no_augment, resume=resume, seed=seed,
+        )
+        from plmd_cli.diffusion.model import VARIANTS
+
+        n_stages = 2 if stage == "all" and variant in VARIANTS and VARIANTS[variant].guide else 1
+        seen: dict = {"val": None, "stage": None, "at": 0}
+
+        with progress("training", n_stages * steps) as advance:
+
+            def on_progress(st: str, done: int, total: int, status: dict) -> None:
+                if "val_psnr" in status:
+                    seen["val"] = status
+                text = f"{st} loss {status['loss']:.4f}"
+                if seen["val"]:
+                    text += f" | val loss {seen['val']['val_loss']:.4f} psnr {seen['val']['val_psnr']:.2f} dB"
+                if seen["stage"] != st:  # a new stage, or a resumed one: jump to its position
+                    seen["stage"], seen["at"] = st, 0
+                advance(done - seen["at"], status=text)
+                seen["at"] = done
+
+            summary = train(cfg, on_progress)
+
+        result = {"checkpoint": str(out), "variant": variant, "stages": {
+            k: {kk: v.get(kk) for kk in ("steps_done", "done", "final_loss", "seconds")} | (
+                {"last_val": v["history"][-1]} if v.get("history") else {})
+            for k, v in summary["stages"].items()}}
+
+        def human() -> None:
+            for k, v in result["stages"].items():
+                console.print(f"{k}: {v['steps_done']} steps, loss {v['final_loss']}, {v['seconds']} s"
+                              + (f", val {v['last_val']}" if "last_val" in v else ""))
+            console.print(f"checkpoint written to {out}")
+
+        emit(result, json_output, human)
