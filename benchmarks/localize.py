@@ -89,7 +89,9 @@ def main() -> None:
                 continue
             cfg = EvaluateConfig(data=str(data), checkpoint=str(ckpt) if ckpt else None, variants=variants,
                                  limit=args.pairs, examples=0)
-            evaluate(EvaluateConfig(data=str(data), variants=("free",), limit=1, examples=0), Path(tmp) / "warm")
+            # Warm-up on one pair (imports, torch init) so pairs/s measures steady state.
+            evaluate(EvaluateConfig(data=cfg.data, checkpoint=cfg.checkpoint, variants=variants, limit=1, examples=0),
+                     Path(tmp) / f"warm-{name}")
             doc = evaluate(cfg, Path(tmp) / f"run-{name}")
             out[f"evaluate_{name}"] = {"pairs": doc["timing"]["pairs_computed"], "resolution": doc["dataset"]["resolution"],
                                        "pairs_per_s": doc["timing"]["pairs_per_s"], "variants": list(variants)}
