@@ -385,9 +385,9 @@ class _Placer:
         for d in house.doors:
             half = d.width / 2 + 0.05
             if d.axis == "x":
-                self._mark(self.reserved, (d.x - half, d.y - 1.0, d.x + half, d.y + 1.0))
+                self._mark(self.reserved, (d.x - half, d.y - 0.8, d.x + half, d.y + 0.8))
             else:
-                self._mark(self.reserved, (d.x - 1.0, d.y - half, d.x + 1.0, d.y + half))
+                self._mark(self.reserved, (d.x - 0.8, d.y - half, d.x + 0.8, d.y + half))
 
     def _sl(self, r: Rect):
         c0 = int(math.floor((r[0] - self.ox) / _CELL + 1e-6))
@@ -527,6 +527,11 @@ def _furnish_living(pl, objs, room, inner):
         along = (sofa.x - inner[0] - 0.6) if side in ("S", "N") else (sofa.y - inner[1] - 0.6)
         t = min(max(along / span, 0.0), 1.0) if span > 0 else 0.5
         stand, _ = _against(pl, objs, room, inner, "tv_stand", sides=(opposite,), ts=(t, t, max(t - 0.15, 0), min(t + 0.15, 1)), clear=0.9)
+        if stand is None:  # a door is in the way: anywhere on the opposite wall, else a side wall
+            stand, _ = _against(pl, objs, room, inner, "tv_stand", sides=(opposite,), clear=0.9)
+        if stand is None:
+            sides = tuple(x for x in _SIDES if x not in (side, opposite))
+            stand, _ = _against(pl, objs, room, inner, "tv_stand", sides=sides, clear=0.9)
         if stand is not None:
             _on_top(pl, objs, stand, "tv", at=(0.0, -0.1))
             if pl.rng.random() < 0.5:
@@ -578,15 +583,19 @@ def _dining_set(pl, objs, room, inner, small=False):
     length = min(1.8, (max(w, h) - 2.2)) if not small else min(1.1, max(w, h) - 2.2)
     width = 0.96 if not small else 0.8
     if length < 0.8 or min(w, h) - 2.0 < width:
-        return
-    cx = _snap((x0 + x1) / 2 + pl.rng.uniform(-0.2, 0.2), 0.05)
-    cy = _snap((y0 + y1) / 2 + pl.rng.uniform(-0.2, 0.2), 0.05)
+        return False
     yaw = 0.0 if long_x else math.pi / 2
-    probe = HouseObject(0, "dining_table", None, cx, cy, yaw, length, width, 0.76)
-    fp = probe.footprint()
-    around = (fp[0] - 0.95, fp[1] - 0.95, fp[2] + 0.95, fp[3] + 0.95)
-    if not pl.fits(fp, [around], inner):
-        return
+    for attempt in range(6):
+        jitter = 0.0 if attempt == 5 else 0.3
+        cx = _snap((x0 + x1) / 2 + pl.rng.uniform(-jitter, jitter), 0.05)
+        cy = _snap((y0 + y1) / 2 + pl.rng.uniform(-jitter, jitter), 0.05)
+        probe = HouseObject(0, "dining_table", None, cx, cy, yaw, length, width, 0.76)
+        fp = probe.footprint()
+        around = (fp[0] - 0.8, fp[1] - 0.8, fp[2] + 0.8, fp[3] + 0.8)
+        if pl.fits(fp, [around], inner):
+            break
+    else:
+        return False
     table = pl.add(objs, "dining_table", cx, cy, yaw, room.id, size=(length, width, 0.76))
     n_side = max(1, int(length // 0.6))
     cw, cd, ch = KINDS["chair"].size
@@ -603,12 +612,14 @@ def _dining_set(pl, objs, room, inner, small=False):
         x, y = cx + c * u - s * v, cy + s * u + c * v
         chair = pl.add(objs, "chair", _snap(x, 0.01), _snap(y, 0.01), math.atan2(math.sin(cyaw), math.cos(cyaw)), room.id)
         del chair
-    pl._mark(pl.reserved, (fp[0] - 0.9, fp[1] - 0.9, fp[2] + 0.9, fp[3] + 0.9))
+    pl._mark(pl.reserved, around)
     _dress(pl, objs, table)
+    return True
 
 
 def _furnish_dining(pl, objs, room, inner):
-    _dining_set(pl, objs, room, inner)
+    if not _dining_set(pl, objs, room, inner):
+        _dining_set(pl, objs, room, inner, small=True)
     sb, _ = _against(pl, objs, room, inner, "sideboard", clear=0.7)
     if sb is not None:
         _dress(pl, objs, sb)

@@ -1,0 +1,109 @@
+"""`plmd scenes generate|show`: procedural houses and their true top-down label maps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+
+from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+from plmd_cli.core.errors import PlmdError
+
+
+def _house_name(seed: int) -> str:
+    return f"house-{seed:06d}.json"
+
+
+def register(app: typer.Typer) -> None:
+    group = typer.Typer(help="Generate procedural houses and draw scenes' top-down label maps.", no_args_is_help=True)
+    app.add_typer(group, name="scenes")
+
+    @group.command("generate")
+    def generate_cmd(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the house JSON files.")],
+        count: Annotated[int, typer.Option("--count", "-n", help="Number of houses.", min=1)] = 10,
+        seed: SeedOpt = 0,
+        min_area: Annotated[float, typer.Option("--min-area", help="Smallest footprint, m2.")] = 40.0,
+        max_area: Annotated[float, typer.Option("--max-area", help="Largest footprint, m2.")] = 250.0,
+        shape: Annotated[Optional[str], typer.Option("--shape", help="rect, L or U (default: random).")] = None,
+        overwrite: Annotated[bool, typer.Option("--overwrite", help="Rewrite houses that already exist.")] = False,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Write COUNT seeded houses (seeds SEED..SEED+COUNT-1) as JSON; existing files are kept (resumable)."""
+        from plmd_cli.core.io import atomic_write_json
+        from plmd_cli.world.house import generate_house
+
+        if out.exists() and not out.is_dir():
+            raise PlmdError(f"--out {out} is a file; give a folder for the house JSON files.")
+        options = {"min_area": min_area, "max_area": max_area, "shape": shape}
+        generate_house(seed, **options, furnish=False)  # validates the options before any work
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(out / "scenes-config.json", {"count": count, "seed": seed, **options})
+        written, kept, rows = 0, 0, []
+        with progress("houses", count) as advance:
+            for i in range(count):
+                s = seed + i
+                path = out / _house_name(s)
+                if path.exists() and not overwrite:
+                    kept += 1
+                    advance(1, status=f"kept {path.name}")
+                    continue
+                house = generate_house(s, **options)
+                house.save(path)
+                written += 1
+                rows.append({"file": path.name, "shape": house.shape, "area_m2": round(house.area, 1),
+                             "rooms": len(house.rooms), "objects": len(house.objects)})
+                advance(1, status=path.name)
+        result = {"out": str(out), "written": written, "kept": kept, "houses": rows}
+        emit(result, json_output, lambda: console.print(f"wrote {written} houses to {out} (kept {kept} existing)"))
+
+    @group.command("show")
+    def show_cmd(
+        scene: Annotated[Path, typer.Argument(help="Scene: house .json, mesh (.glb/.obj/.ply) or top-down map (.npy/.npz).")],
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output PNG.")],
+        palette: Annotated[str, typer.Option("--palette", "-p", help="Palette name or JSON file.")] = "plmd",
+        rooms: Annotated[bool, typer.Option("--rooms", help="Write room names on the map (implies --scale 3 unless given).")] = False,
+        scale: Annotated[int, typer.Option("--scale", help="Pixels per 5 cm cell (0 = auto: 1, or 3 with --rooms).", min=0, max=8)] = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Draw the scene's true top-down label map (row 0 = smallest y, as all plmd label maps)."""
+        from plmd_cli.core.io import atomic_save_png
+        from plmd_cli.labelmap import labels_to_rgb, load_palette
+        from plmd_cli.world.scene import load_scene
+
+        if out.suffix.lower() != ".png":
+            raise PlmdError(f"--out {out} must end in .png.")
+        pal = load_palette(palette)
+        sc = load_scene(scene)
+        labels = sc.topdown_labels(pal)
+        k = scale or (3 if rooms else 1)
+        img = labels_to_rgb(labels, pal)
+        if k > 1:
+            img = np.repeat(np.repeat(img, k, axis=0), k, axis=1)
+        if rooms and sc.room_map is not None:
+            img = _draw_room_names(img, sc, k)
+        atomic_save_png(out, np.ascontiguousarray(img))
+        result = {"scene": str(scene), "out": str(out), "palette": pal.name, **sc.summary()}
+        emit(result, json_output, lambda: console.print(
+            f"{out}: {sc.name}, {labels.shape[1]}x{labels.shape[0]} cells, {len(sc.instances)} objects, "
+            f"{result['navigable_m2']} m2 navigable"))
+
+
+def _draw_room_names(img: np.ndarray, scene, k: int) -> np.ndarray:
+    from PIL import Image, ImageDraw, ImageFont
+
+    im = Image.fromarray(img)
+    draw = ImageDraw.Draw(im)
+    font = ImageFont.load_default()
+    for idx, name in enumerate(scene.room_names):
+        rr, cc = np.nonzero(scene.room_map == idx)
+        if len(rr) == 0:
+            continue
+        x, y = float(cc.mean()) * k, float(rr.mean()) * k
+        box = draw.textbbox((0, 0), name, font=font)
+        w, h = box[2] - box[0], box[3] - box[1]
+        draw.rectangle((x - w / 2 - 2, y - h / 2 - 2, x + w / 2 + 2, y + h / 2 + 3), fill=(255, 255, 255))
+        draw.text((x - w / 2, y - h / 2), name, fill=(0, 0, 0), font=font)
+    return np.asarray(im)
