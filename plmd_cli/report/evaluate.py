@@ -24,6 +24,7 @@ examples/ (PNG predictions of a few pairs spread over the split) and grid.png.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from contextlib import nullcontext
@@ -38,7 +39,7 @@ from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
 from plmd_cli.localize import LocalizeConfig, localize
 from plmd_cli.report.dataset import Dataset, open_dataset
-from plmd_cli.report.metrics import BOUNDARY_TOLERANCE, finite_psnr, goal_hit, map_metrics, psnr
+from plmd_cli.report.metrics import BOUNDARY_TOLERANCE, PSNR_CAP_DB, finite_psnr, goal_hit, map_metrics, psnr
 
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
 ALL_VARIANTS = ("plmd",) + BASELINES
@@ -280,6 +281,16 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
     return record
 
 
+def _checkpoint_files(cfg: EvaluateConfig) -> dict | None:
+    """The checkpoint's file checksums, so a resumed run notices a retrained model."""
+    if not cfg.checkpoint:
+        return None
+    try:
+        return json.loads((Path(cfg.checkpoint) / "config.json").read_text()).get("files")
+    except (OSError, ValueError, AttributeError):
+        return None  # Completer.load reports what is wrong with the folder
+
+
 def evaluate(
     cfg: EvaluateConfig,
     out_dir: str | Path,
@@ -303,13 +314,11 @@ def evaluate(
               for p in pairs}
     sources = sorted({src for _, src in scales.values()})
 
-    config_doc = {"config": asdict(cfg), "variants": list(variants),
+    config_doc = {"config": asdict(cfg), "variants": list(variants), "checkpoint_files": _checkpoint_files(cfg),
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"
     if config_path.exists():
-        import json
-
         if json.loads(config_path.read_text()) != json.loads(json.dumps(config_doc)):
             raise PlmdError(
                 f"{out_dir} holds an evaluation with a different configuration; pass another --out "
@@ -356,7 +365,7 @@ def evaluate(
                     "references": {k: sum(r["reference"] == k for r in records) for k in ("truth", "target")}},
         "region": "cells unknown in the input and known in the reference",
         "boundary_tolerance_cells": cfg.boundary_tolerance,
-        "psnr_cap_db": 100.0,
+        "psnr_cap_db": PSNR_CAP_DB,
         "aggregate": aggregate(records, variants),
         "warnings": ([f"the map scale is unknown for {sum(src == 'default' for _, src in scales.values())} pair(s); "
                       "goal hits assume 0.05 m per pixel (pass --metres-per-pixel)"]
