@@ -9,6 +9,10 @@ Any map size works: the observed content is cropped (a square around it, with a 
 model can extend rooms past the frontier), resized to the model resolution with nearest
 neighbour, completed by the two chains in lockstep, decoded to palette labels, resized back and
 pasted into the unknown cells only. Every observed cell comes back exactly as it went in.
+
+Cropping (`crop`): "content" always crops as above; "none" uses the whole map (padded to a
+square); "auto" (default) uses "none" for maps that already have the model's resolution, such as
+dataset pairs, whose frame is the one the model was trained on, and "content" otherwise.
 """
 
 from __future__ import annotations
@@ -63,6 +67,15 @@ def content_crop(observed: np.ndarray, margin: float) -> Crop | None:
     return Crop(top, left, size)
 
 
+CROPS = ("auto", "content", "none")
+
+
+def whole_map_crop(shape: tuple[int, int]) -> Crop:
+    h, w = shape
+    size = max(h, w)
+    return Crop((h - size) // 2, (w - size) // 2, size)
+
+
 def _window(labels: np.ndarray, crop: Crop) -> np.ndarray:
     h, w = labels.shape
     out = np.full((crop.size, crop.size), UNKNOWN, dtype=labels.dtype)
@@ -90,7 +103,10 @@ class Completer:
     """A loaded PLMD model that completes label maps in memory."""
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
-                 crop_margin: float = 0.25, batch_size: int = 8):
+                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto"):
+        if crop not in CROPS:
+            raise PlmdError(f"crop must be one of {', '.join(CROPS)}, got {crop!r}.")
+        self.crop = crop
         self.model = model.eval()
         self.config = config or {}
         self.device = torch.device(device)
@@ -126,25 +142,33 @@ class Completer:
 
     # ---- the core: many label grids at once ---------------------------------------------------
     def complete_many(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
-                      seed: int = 0) -> list[np.ndarray]:
+                      seed: int = 0, on_batch=None, crop: str | None = None) -> list[np.ndarray]:
         """Complete several label grids (any sizes); chunks of `batch_size` share one chain run.
 
         The same (map, seed) gives the same result whatever else is in the batch: each map's noise
-        comes from its own generator seeded with (seed, position in `maps`).
+        comes from its own generator seeded with (seed, position in `maps`). `on_batch(n)` is
+        called after each chunk of n maps (progress bars).
         """
         if sampler not in SAMPLERS:
             raise PlmdError(f"sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}.")
         if steps is not None and not 1 <= int(steps) <= self.T:
             raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
+        crop_mode = crop or self.crop
+        if crop_mode not in CROPS:
+            raise PlmdError(f"crop must be one of {', '.join(CROPS)}, got {crop_mode!r}.")
         results: list[np.ndarray | None] = [None] * len(maps)
         jobs = []
         for i, labels in enumerate(maps):
             labels = self._check(labels)
-            crop = content_crop(labels != UNKNOWN, self.crop_margin)
-            if crop is None:
+            if not (labels != UNKNOWN).any():
                 results[i] = labels.copy()  # nothing observed: nothing to anchor a completion on
                 continue
-            jobs.append((i, labels, crop))
+            model_frame = labels.shape == (self.resolution, self.resolution)
+            if crop_mode == "none" or (crop_mode == "auto" and model_frame):
+                window = whole_map_crop(labels.shape)
+            else:
+                window = content_crop(labels != UNKNOWN, self.crop_margin)
+            jobs.append((i, labels, window))
         for k in range(0, len(jobs), self.batch_size):
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
@@ -153,6 +177,8 @@ class Completer:
             for (i, labels, crop), p in zip(chunk, pred):
                 back = resize_nearest(p, crop.size, crop.size).astype(np.int16)
                 results[i] = _paste(labels, back, crop)
+            if on_batch is not None:
+                on_batch(len(chunk))
         return results  # type: ignore[return-value]
 
     def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int]) -> np.ndarray:
@@ -183,16 +209,17 @@ class Completer:
 
     # ---- conveniences ---------------------------------------------------------------------------
     def complete_labels(self, labels: np.ndarray, steps: int | None = None, sampler: str = "sde",
-                        seed: int = 0) -> np.ndarray:
-        return self.complete_many([labels], steps, sampler, seed)[0]
+                        seed: int = 0, crop: str | None = None) -> np.ndarray:
+        return self.complete_many([labels], steps, sampler, seed, crop=crop)[0]
 
-    def complete_rgb(self, rgb: np.ndarray, steps: int | None = None, sampler: str = "sde", seed: int = 0) -> np.ndarray:
+    def complete_rgb(self, rgb: np.ndarray, steps: int | None = None, sampler: str = "sde", seed: int = 0,
+                     crop: str | None = None) -> np.ndarray:
         """Visual label map (H, W, 3) uint8 in the checkpoint's palette -> completed visual map."""
         labels = rgb_to_labels(rgb, self.palette)
-        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed), self.palette)
+        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed, crop), self.palette)
 
     def complete_tensor(self, map_tensor: np.ndarray, steps: int | None = None, sampler: str = "sde",
-                        seed: int = 0) -> np.ndarray:
+                        seed: int = 0, crop: str | None = None) -> np.ndarray:
         """(n+4, H, W) map tensor -> L^P = [S^P (n), C^P (2: obstacle, free/explored)] float32."""
         arr = np.asarray(map_tensor)
         if hasattr(map_tensor, "detach"):
@@ -204,9 +231,9 @@ class Completer:
                 f"({n} categories + 4), got {tuple(arr.shape)}."
             )
         labels = tensor_to_labels(arr)
-        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed), n)[: n + 2]
+        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed, crop), n)[: n + 2]
 
-    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0) -> list[np.ndarray]:
+    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0, crop=None) -> list[np.ndarray]:
         n = self.palette.n
         labels = [tensor_to_labels(np.asarray(t)) for t in tensors]
-        return [labels_to_tensor(p, n)[: n + 2] for p in self.complete_many(labels, steps, sampler, seed)]
+        return [labels_to_tensor(p, n)[: n + 2] for p in self.complete_many(labels, steps, sampler, seed, crop=crop)]

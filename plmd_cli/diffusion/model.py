@@ -39,6 +39,7 @@ VARIANTS: dict[str, VariantSpec] = {
     "no-obstacle": VariantSpec(main="semantic", guide=None),
     "strdiffusion": VariantSpec(main="combined", guide="gray"),
 }
+PREDICTIONS = ("x0", "noise")
 CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
 
 
@@ -52,6 +53,9 @@ class ModelConfig:
     max_sigma: float = 30 / 255
     schedule: str = "cosine"
     eps: float = 0.005
+    # What the UNet outputs before it becomes a noise estimate (see Denoiser): "x0" (default) or
+    # "noise" (IR-SDE's raw parameterisation).
+    prediction: str = "x0"
 
     def validate(self) -> "ModelConfig":
         if self.variant not in VARIANTS:
@@ -67,6 +71,8 @@ class ModelConfig:
             raise PlmdError(f"--resolution {self.resolution} must be a positive multiple of {factor} for arch '{self.arch}'.")
         if self.T < 1:
             raise PlmdError("T must be at least 1.")
+        if self.prediction not in PREDICTIONS:
+            raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
         return self
 
     @property
@@ -137,6 +143,36 @@ class Codec:
         return main  # semantic only (no-obstacle): categories, unknown elsewhere
 
 
+# ---- the denoiser -----------------------------------------------------------------------------
+
+
+class Denoiser(nn.Module):
+    """A UNet wrapped so that it always returns the noise estimate the SDE needs.
+
+    With prediction="x0" the UNet outputs a correction F and the denoiser returns the noise that
+    x0_hat = mu + F implies: noise = (x_t - mu - (x0_hat - mu) e^{-theta_bar_t}) / sigma_bar_t.
+    This is noise prediction with a fixed, t-dependent skip connection (a preconditioning, as in
+    EDM): the raw noise target asks a norm-free UNet for input gains up to 1/sigma_bar_1 (about
+    770 for the default schedule), which it learns slowly; the x0 form starts from the best
+    zero-knowledge guess (the masked map) and has a bounded target at every t. The training loss,
+    sampling and the score are unchanged.
+    """
+
+    def __init__(self, unet: UNet, sde: MeanRevertingSDE, prediction: str = "x0"):
+        super().__init__()
+        self.unet = unet
+        self.sde = sde
+        self.prediction = prediction
+
+    def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None) -> torch.Tensor:
+        out = self.unet(xt, mu, t, guide).float()
+        if self.prediction == "noise":
+            return out
+        if not torch.is_tensor(t) or t.ndim == 0:
+            t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
+        return self.sde.noise_from_state(xt.float(), mu.float() + out, mu.float(), t)
+
+
 # ---- the bundle --------------------------------------------------------------------------------
 
 
@@ -150,8 +186,8 @@ class PlmdModel(nn.Module):
         self.codec = Codec(palette, cfg.spec)
         self.sde = MeanRevertingSDE(T=cfg.T, max_sigma=cfg.max_sigma, schedule=cfg.schedule, eps=cfg.eps)
         gcfg = cfg.guide_net_config()
-        self.guide_net = UNet(gcfg) if gcfg else None
-        self.main_net = UNet(cfg.main_net_config())
+        self.guide_net = Denoiser(UNet(gcfg), self.sde, cfg.prediction) if gcfg else None
+        self.main_net = Denoiser(UNet(cfg.main_net_config()), self.sde, cfg.prediction)
 
     @property
     def has_guide(self) -> bool:

@@ -70,6 +70,7 @@ class TrainConfig:
     ema_decay: float = 0.999
     grad_clip: float = 1.0
     guide_state: str = "model"
+    loss_weight: str = "x0"  # "x0" | "uniform" (see loss_weights)
     augment: bool = True
     amp: bool = True  # CUDA only; ignored on CPU
     device: str = "auto"
@@ -187,13 +188,31 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
 # ---- losses -----------------------------------------------------------------------------------
 
 
-def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None) -> torch.Tensor:
-    """L1 between the noise-free reverse step with the predicted noise and x*_{t-1}."""
+def loss_weights(sde, t: torch.Tensor, kind: str) -> torch.Tensor:
+    """Per-t weights alpha_t of the objective (paper eq. 3).
+
+    "x0": 1 / (the weight x0 has in x*_{t-1}), i.e. C (1 - A^2) / (1 - B^2) inverted. A unit error
+    in the x0 estimate moves the reverse step by that coefficient, which is ~1 at t = 1 but ~1e-3
+    at t = T; without reweighting the late (noisiest) steps, where the layout of unseen rooms is
+    decided, get almost no gradient. With it the loss reads as a mean absolute x0 error at every t.
+    "uniform": alpha_t = 1, IR-SDE's choice.
+    """
+    if kind == "uniform":
+        return torch.ones(t.shape, dtype=torch.float64)
+    ones = torch.ones((t.shape[0], 1), dtype=torch.float64)
+    zeros = torch.zeros_like(ones)
+    coef = sde.optimal_reverse_state(zeros, ones, zeros, t.cpu())[:, 0]  # x0 coefficient at mu = xt = 0
+    return 1.0 / coef
+
+
+def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0") -> torch.Tensor:
+    """Weighted L1 between the noise-free reverse step with the predicted noise and x*_{t-1}."""
     xt = sde.sample_xt(x0, mu, t, noise)
     pred = net(xt, mu, t, guide) if guide is not None else net(xt, mu, t)
     score = sde.score_from_noise(pred.float(), t)
     x_prev = sde.reverse_sde_step(xt, score, t, mu)
-    return F.l1_loss(x_prev, sde.optimal_reverse_state(xt, x0, mu, t))
+    err = (x_prev - sde.optimal_reverse_state(xt, x0, mu, t)).abs().flatten(1).mean(1)
+    return (err * loss_weights(sde, t, weighting).to(err.device, err.dtype)).mean()
 
 
 @torch.no_grad()
@@ -210,12 +229,15 @@ def guide_state_for_training(model: PlmdModel, batch: Batch, mode: str) -> torch
     return sde.reverse_sde_step(ct, score, batch.t, mu_c, z)
 
 
-def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, guide_state: str) -> torch.Tensor:
+def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, guide_state: str,
+               weighting: str = "x0") -> torch.Tensor:
     sde, codec = model.sde, model.codec
     if stage == "obstacle":
-        return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide)
+        return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide,
+                       weighting=weighting)
     guide = guide_state_for_training(model, batch, guide_state) if model.has_guide else None
-    return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide)
+    return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide,
+                   weighting)
 
 
 # ---- validation -------------------------------------------------------------------------------
@@ -243,7 +265,7 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
     batch = Batch(target, inp, t, torch.randn((n, cm, R, R), generator=g).to(device),
                   torch.randn((n, cg, R, R), generator=g).to(device), torch.randn((n, cg, R, R), generator=g).to(device))
     net = model.guide_net if stage == "obstacle" else model.main_net
-    loss = float(stage_loss(model, net, stage, batch, cfg.guide_state))
+    loss = float(stage_loss(model, net, stage, batch, cfg.guide_state, cfg.loss_weight))
     unknown = (inp == UNKNOWN)[:, None]
     gen = torch.Generator().manual_seed(cfg.seed)
     if stage == "obstacle":
@@ -282,6 +304,8 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
         raise PlmdError(f"--batch-size {cfg.batch_size} must be divisible by the {dist.world} DDP processes.")
     if cfg.guide_state not in ("model", "marginal"):
         raise PlmdError("guide_state must be 'model' or 'marginal'.")
+    if cfg.loss_weight not in ("x0", "uniform"):
+        raise PlmdError("loss_weight must be 'x0' or 'uniform'.")
     torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
     ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None)
     try:
@@ -399,7 +423,7 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
     for step in range(step0, cfg.steps):
         batch = draw_batch(ds, model, cfg, stage, step, dist)
         with torch.autocast(dist.device.type, dtype=amp_dtype, enabled=use_amp):
-            loss = stage_loss(model, train_net, stage, batch, cfg.guide_state)
+            loss = stage_loss(model, train_net, stage, batch, cfg.guide_state, cfg.loss_weight)
         opt.zero_grad(set_to_none=True)
         scaler.scale(loss).backward()
         scaler.unscale_(opt)
