@@ -373,8 +373,13 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
     load_model_state(model, state, out / "model.safetensors")
     load_model_state(ema_model, state, out / "model.safetensors")
     summary["stages"] = old
-    for st in stages:  # a larger --steps re-opens a finished stage
+    semantic_started = summary["stages"].get("semantic", {}).get("steps_done", 0) > 0
+    for st in stages:  # a larger --steps re-opens a finished stage ...
         info = summary["stages"].get(st)
+        # ... except the obstacle stage once the semantic network was trained on it: changing
+        # G_phi under a trained semantic network would silently break the pair.
+        if st == "obstacle" and semantic_started:
+            continue
         if info and info.get("done") and info.get("steps_done", 0) < cfg.steps:
             info["done"] = False
     start = {}

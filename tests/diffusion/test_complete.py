@@ -1,0 +1,169 @@
+"""Completion API and `plmd complete`: anchoring, any size, batching, L^P, errors and exit codes."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from plmd_cli.cli.app import main
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.data.synthetic import SyntheticConfig, synthetic_pair
+from plmd_cli.diffusion.complete import Completer
+from plmd_cli.diffusion.sample import sample_chains
+from plmd_cli.labelmap import (
+    CATEGORY_BASE,
+    UNKNOWN,
+    labels_to_tensor,
+    load_palette,
+    read_label_map,
+    write_label_map,
+)
+
+from .conftest import make_checkpoint
+
+torch.set_num_threads(1)
+PAL = load_palette("plmd")
+
+
+@pytest.fixture(scope="module")
+def completer(tiny_checkpoint):
+    return Completer.load(tiny_checkpoint)
+
+
+def _partial(seed, res=24, pad=((0, 0), (0, 0))):
+    target, inp = synthetic_pair(np.random.default_rng(seed), PAL, SyntheticConfig(resolution=res))
+    return np.pad(target, pad), np.pad(inp, pad)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 10**6), h=st.integers(5, 40), w=st.integers(5, 40), steps=st.sampled_from([None, 3]),
+       sampler=st.sampled_from(["sde", "ode"]))
+def test_complete_never_changes_an_observed_cell(completer, seed, h, w, steps, sampler):
+    rng = np.random.default_rng(seed)
+    labels = rng.integers(0, CATEGORY_BASE + PAL.n, size=(h, w)).astype(np.int16)
+    labels[rng.random((h, w)) < 0.6] = UNKNOWN
+    out = completer.complete_labels(labels, steps=steps, sampler=sampler, seed=seed)
+    assert out.shape == labels.shape and out.dtype == np.int16
+    observed = labels != UNKNOWN
+    np.testing.assert_array_equal(out[observed], labels[observed])
+    assert out.min() >= 0 and out.max() < CATEGORY_BASE + PAL.n
+
+
+def test_completion_is_seeded(completer):
+    _, inp = _partial(1, pad=((5, 11), (2, 0)))
+    a = completer.complete_labels(inp, steps=4, seed=3)
+    np.testing.assert_array_equal(a, completer.complete_labels(inp, steps=4, seed=3))
+
+
+def test_batching_does_not_change_results(completer):
+    maps = [_partial(s)[1] for s in range(3)]
+    together = completer.complete_many(maps, steps=3, seed=9)
+    alone = completer.complete_many(maps[:1], steps=3, seed=9)
+    np.testing.assert_array_equal(together[0], alone[0])
+    # At the chain level (images, not decoded labels): per-item generators make each item
+    # independent of its batch mates, and different seeds give different chains.
+    model = completer.model
+    mu = torch.rand(2, 3, 16, 16)
+    gens = lambda *seeds: [torch.Generator().manual_seed(s) for s in seeds]  # noqa: E731
+    x2, c2 = sample_chains(model, mu, mu, 5, "sde", gens(1, 2))
+    x1, c1 = sample_chains(model, mu[:1], mu[:1], 5, "sde", gens(1))
+    torch.testing.assert_close(x2[:1], x1)
+    torch.testing.assert_close(c2[:1], c1)
+    assert (x2[0] - x2[1]).abs().max() > 1e-3 or (c2[0] - c2[1]).abs().max() > 1e-3
+
+
+def test_empty_map_comes_back_unchanged(completer):
+    empty = np.zeros((10, 12), dtype=np.int16)
+    np.testing.assert_array_equal(completer.complete_labels(empty), empty)
+
+
+def test_complete_tensor_returns_lp(completer):
+    _, inp = _partial(2)
+    lp = completer.complete_tensor(labels_to_tensor(inp, PAL.n), steps=3)
+    assert lp.shape == (PAL.n + 2, *inp.shape) and lp.dtype == np.float32
+    # Observed obstacle cells stay obstacles in C^P; S^P is one-hot where a category is predicted.
+    obstacle = inp == 2
+    assert (lp[PAL.n][obstacle] == 1).all()
+    assert set(np.unique(lp)) <= {0.0, 1.0}
+    with pytest.raises(PlmdError, match="shape"):
+        completer.complete_tensor(np.zeros((5, 8, 8), np.float32))
+
+
+def test_bad_inputs_are_plmd_errors(completer, tmp_path):
+    with pytest.raises(PlmdError):
+        completer.complete_labels(np.full((4, 4), 99, np.int16))
+    with pytest.raises(PlmdError):
+        completer.complete_labels(np.zeros((4, 4, 3), np.int16))
+    with pytest.raises(PlmdError, match="steps"):
+        completer.complete_labels(np.ones((4, 4), np.int16), steps=1000)
+    with pytest.raises(PlmdError):
+        Completer.load(tmp_path / "missing")
+
+
+def test_damaged_or_mismatched_checkpoints_fail_clearly(tmp_path):
+    ck = make_checkpoint(tmp_path / "ck")
+    weights = ck / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[:-10])
+    with pytest.raises(PlmdError, match="checksum"):
+        Completer.load(ck)
+    ck2 = make_checkpoint(tmp_path / "ck2")
+    cfg = json.loads((ck2 / "config.json").read_text())
+    cfg["palette_sha256"] = "0" * 64
+    (ck2 / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(PlmdError, match="palette"):
+        Completer.load(ck2)
+    ck3 = make_checkpoint(tmp_path / "ck3")
+    cfg = json.loads((ck3 / "config.json").read_text())
+    cfg["model"]["arch"] = "small"  # weights no longer fit the architecture
+    (ck3 / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(PlmdError, match="architecture"):
+        Completer.load(ck3)
+    (ck3 / "config.json").write_text("{not json")
+    with pytest.raises(PlmdError, match="JSON"):
+        Completer.load(ck3)
+
+
+def _run(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    return e.value.code, capsys.readouterr()
+
+
+def test_cli_complete_file_and_folder(tiny_checkpoint, tmp_path, capsys):
+    _, inp = _partial(4, pad=((3, 0), (0, 6)))
+    src = tmp_path / "in.png"
+    write_label_map(src, inp, PAL)
+    out, vec = tmp_path / "pred.png", tmp_path / "pred.npz"
+    code, cap = _run(["complete", str(src), "--out", str(out), "--checkpoint", str(tiny_checkpoint),
+                      "--steps", "3", "--vector", str(vec), "--json"], capsys)
+    assert code in (0, None), cap.err
+    result = json.loads(cap.out)
+    assert result["maps"] == 1 and result["seconds"] > 0
+    pred = read_label_map(out, PAL)
+    np.testing.assert_array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
+    assert np.load(vec)["map"].shape == (PAL.n + 2, *inp.shape)
+    folder = tmp_path / "maps"
+    folder.mkdir()
+    for s in range(2):
+        write_label_map(folder / f"m{s}.png", _partial(s)[1], PAL)
+    code, cap = _run(["complete", str(folder), "--out", str(tmp_path / "preds"), "--checkpoint",
+                      str(tiny_checkpoint), "--steps", "2"], capsys)
+    assert code in (0, None), cap.err
+    assert sorted(p.name for p in (tmp_path / "preds").iterdir()) == ["m0.png", "m1.png"]
+    assert "completed 2 map(s)" in cap.err
+
+
+def test_cli_complete_palette_mismatch_and_bad_checkpoint_exit_1(tiny_checkpoint, tmp_path, capsys):
+    other = load_palette("semexp")
+    src = tmp_path / "semexp.png"
+    labels = np.ones((12, 12), np.int16)
+    labels[:, :3] = CATEGORY_BASE + 1
+    write_label_map(src, labels, other)
+    assert other.label_colors()[CATEGORY_BASE + 1].tolist() != PAL.label_colors()[CATEGORY_BASE + 1].tolist()
+    code, cap = _run(["complete", str(src), "--out", str(tmp_path / "o.png"), "--checkpoint", str(tiny_checkpoint)], capsys)
+    assert code == 1 and "Traceback" not in cap.err and "palette" in cap.err
+    code, cap = _run(["complete", str(src), "--out", str(tmp_path / "o.png"), "--checkpoint", str(tmp_path)], capsys)
+    assert code == 1 and "Traceback" not in cap.err and "checkpoint" in cap.err

@@ -1,0 +1,101 @@
+"""Synthetic dataset writer, the torch Dataset over the dataset format, and `plmd train` exit codes."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from plmd_cli.cli.app import main
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.core.io import read_jsonl, sha256_file
+from plmd_cli.data.synthetic import SyntheticConfig, synthetic_house, synthetic_pair, write_dataset
+from plmd_cli.data.torch_dataset import LabelMapPairs, read_dataset_info
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, load_palette, read_label_map
+
+PAL = load_palette("plmd")
+
+
+def test_synthetic_maps_are_seeded_and_house_like():
+    a = synthetic_house(np.random.default_rng(5), PAL, SyntheticConfig(resolution=48))
+    b = synthetic_house(np.random.default_rng(5), PAL, SyntheticConfig(resolution=48))
+    np.testing.assert_array_equal(a, b)
+    assert {UNKNOWN, FREE, OBSTACLE} <= set(np.unique(a)) and a.max() >= CATEGORY_BASE
+    target, inp = synthetic_pair(np.random.default_rng(6), PAL, SyntheticConfig(resolution=48))
+    seen = inp != UNKNOWN
+    assert 0 < seen.mean() < (target != UNKNOWN).mean()
+    np.testing.assert_array_equal(inp[seen], target[seen])
+
+
+def test_written_dataset_follows_the_format(tmp_path):
+    root = write_dataset(tmp_path / "ds", scenes=3, pairs_per_scene=2, cfg=SyntheticConfig(resolution=16), seed=1)
+    again = write_dataset(tmp_path / "ds2", scenes=3, pairs_per_scene=2, cfg=SyntheticConfig(resolution=16), seed=1)
+    info = read_dataset_info(root, "plmd")
+    assert info["counts"]["train"] + info["counts"]["val"] == 6 and info["resolution"] == 16
+    recs = read_jsonl(root / "manifest.jsonl")
+    assert info["manifest_sha256"] == sha256_file(root / "manifest.jsonl")
+    assert {r["split"] for r in recs} == {"train", "val"}
+    assert not {r["scene"] for r in recs if r["split"] == "train"} & {r["scene"] for r in recs if r["split"] == "val"}
+    for r in recs:
+        assert sha256_file(root / r["input"]) == r["sha256"]["input"]
+        assert (root / r["input"]).read_bytes() == (again / r["input"]).read_bytes()  # same seed, same bytes
+        inp, tgt = read_label_map(root / r["input"], PAL), read_label_map(root / r["target"], PAL)
+        m = inp != UNKNOWN
+        np.testing.assert_array_equal(inp[m], tgt[m])
+
+
+def test_torch_dataset_items(tiny_dataset):
+    ds = LabelMapPairs(tiny_dataset, split="val")
+    item = ds[0]
+    assert item["s_gt"].shape == (3, 16, 16) and item["c_m"].dtype == torch.float32
+    assert item["mask"].shape == (1, 16, 16)
+    unknown = item["mask"][0] == 0
+    assert torch.all(item["s_m"][:, unknown] == 1) and torch.all(item["c_m"][:, unknown] == 1)  # white holes
+    assert torch.equal(item["mask"][0].bool(), item["input"] != UNKNOWN)
+    assert len(LabelMapPairs(tiny_dataset, split=None)) == len(ds) + len(LabelMapPairs(tiny_dataset))
+    assert LabelMapPairs(tiny_dataset, resolution=32)[0]["target"].shape == (32, 32)
+
+
+def test_dataset_mismatches_are_plmd_errors(tiny_dataset, tmp_path):
+    with pytest.raises(PlmdError, match="palette"):
+        read_dataset_info(tiny_dataset, "semexp")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    with pytest.raises(PlmdError, match="dataset.json"):
+        read_dataset_info(bad)
+    info = json.loads((tiny_dataset / "dataset.json").read_text())
+    (bad / "dataset.json").write_text(json.dumps({**info, "format_version": 99}))
+    with pytest.raises(PlmdError, match="version"):
+        read_dataset_info(bad)
+    (bad / "dataset.json").write_text(json.dumps({**info, "palette_sha256": "f" * 64}))
+    with pytest.raises(PlmdError, match="sha256"):
+        read_dataset_info(bad)
+
+
+def _run(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    return e.value.code, capsys.readouterr()
+
+
+def test_cli_train_then_resume_and_errors(tiny_dataset, tmp_path, capsys):
+    out = tmp_path / "ck"
+    args = ["train", "--data", str(tiny_dataset), "--out", str(out), "--arch", "tiny", "--T", "10",
+            "--batch-size", "2", "--val-steps", "2", "--json"]
+    code, cap = _run(args + ["--steps", "2"], capsys)
+    assert code in (0, None), cap.err
+    res = json.loads(cap.out)
+    assert res["stages"]["obstacle"]["steps_done"] == 2 and res["stages"]["semantic"]["done"]
+    code, cap = _run(args + ["--steps", "3", "--resume"], capsys)
+    assert code in (0, None), cap.err
+    stages = json.loads(cap.out)["stages"]
+    assert stages["semantic"]["steps_done"] == 3 and stages["obstacle"]["steps_done"] == 2  # G_phi stays frozen
+    for bad in (["--variant", "nope"], ["--stage", "nope"], ["--variant", "ir-sde", "--stage", "obstacle"],
+                ["--device", "cuda:7"] if not torch.cuda.is_available() else ["--variant", "nope"]):
+        code, cap = _run(args[:-1] + ["--steps", "1", "--out", str(tmp_path / "x")] + bad, capsys)
+        assert code == 1 and "Traceback" not in cap.err, (bad, cap.err)
+    code, cap = _run(["train", "--data", str(tmp_path), "--out", str(tmp_path / "y")], capsys)
+    assert code == 1 and "dataset.json" in cap.err
+    # Resuming into a folder trained with another configuration is refused.
+    code, cap = _run(args[:-1] + ["--steps", "4", "--resume", "--fusion", "cnn"], capsys)
+    assert code == 1 and "configuration" in cap.err
