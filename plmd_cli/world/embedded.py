@@ -99,7 +99,7 @@ def render(scene: Scene, pose: Pose, sensor: SensorSpec = SensorSpec()):
     # Texture lookup in the face's tangent frame, then shading.
     pts = origin + dirs * np.where(hit, t, 0.0)[:, None]
     mat = scene.face_material[p]
-    texel = np.where(mat < _N_STRUCT, 0.08, 0.04).astype(np.float32)
+    texel = np.where(mat < _N_STRUCT, 0.04, 0.02).astype(np.float32)  # 1.28 m / 0.64 m tiles
     u = np.einsum("nd,nd->n", pts, scene.face_t1[p]) / texel
     v = np.einsum("nd,nd->n", pts, scene.face_t2[p]) / texel
     iu = np.floor(u).astype(np.int64) % TEXTURE_SIZE

@@ -811,10 +811,10 @@ def _furnish(house: House, rng: np.random.Generator) -> list[HouseObject]:
             _furnish_office(pl, objs, room, inner)
         else:
             _furnish_hallway(pl, objs, room, inner)
-    # Remove the most recently placed floor pieces in cut-off rooms (and their neighbours
-    # through doors) until every room is reachable.
-    for _ in range(60):
-        bad = _disconnected_rooms(house, objs, pl)
+    # While a room is cut off, remove the floor piece (in a cut-off room or a room next to it
+    # through a door) whose removal reconnects the most rooms; ties go to the latest placed.
+    bad = _disconnected_rooms(house, objs, pl)
+    for _ in range(40):
         if not bad:
             break
         ids = {house.rooms[i].id for i in bad}
@@ -824,8 +824,15 @@ def _furnish(house: House, rng: np.random.Generator) -> list[HouseObject]:
         cands = [o for o in objs if o.parent is None and o.room in ids]
         if not cands:
             break
-        victim = cands[-1]
-        objs = [o for o in objs if o.id != victim.id and o.parent != victim.id]
+        best = None
+        for victim in reversed(cands):
+            rest = [o for o in objs if o.id != victim.id and o.parent != victim.id]
+            left = _disconnected_rooms(house, rest, pl)
+            if best is None or len(left) < len(best[1]):
+                best = (rest, left)
+            if not left:
+                break
+        objs, bad = best
     # Renumber so ids are dense 1..N in placement order.
     remap = {o.id: i + 1 for i, o in enumerate(objs)}
     for o in objs:

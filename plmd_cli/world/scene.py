@@ -34,7 +34,7 @@ FLOOR_TOL_M = 0.10
 BODY_MIN_M, BODY_MAX_M = 0.10, 1.50
 MAP_MAX_M = 3.0
 VIEW_RADIUS_M = 1.0
-TEXTURE_SIZE = 16
+TEXTURE_SIZE = 32
 
 STRUCTURE_MATERIALS = ("wall", "floor_wood", "floor_tile", "ceiling", "floor_carpet")
 
@@ -120,7 +120,7 @@ class MeshBuilder:
 
 
 def make_textures(n_instances: int, seed: int) -> np.ndarray:
-    """(len(STRUCTURE_MATERIALS) + n_instances, 16, 16, 3) uint8 texture atlas.
+    """(len(STRUCTURE_MATERIALS) + n_instances, 32, 32, 3) uint8 texture atlas.
 
     Structure materials are low-contrast; each instance gets its own random block pattern over a
     random base colour, so keypoints (ORB/SIFT) on one instance do not match another.
@@ -134,15 +134,20 @@ def make_textures(n_instances: int, seed: int) -> np.ndarray:
         noise = rng.normal(0, 6 if name != "floor_tile" else 3, (TEXTURE_SIZE, TEXTURE_SIZE, 1))
         tex[i] = np.asarray(base[name], np.float32) + noise
         if name == "floor_wood":  # planks: bands of slightly different tone
-            tex[i] += np.repeat(rng.normal(0, 12, (4, 1, 1)), 4, 0)
+            tex[i] += np.repeat(rng.normal(0, 12, (8, 1, 1)), 4, 0)
         if name == "floor_tile":  # grout lines
-            tex[i][::8, :, :] -= 45
-            tex[i][:, ::8, :] -= 45
+            tex[i][::16, :, :] -= 45
+            tex[i][:, ::16, :] -= 45
     for k in range(n_instances):
         hsv_base = rng.uniform(40, 220, 3)
-        blocks = rng.uniform(-70, 70, (4, 4, 3))
+        # coarse blocks (8 cm) give keypoints at their corners; a few bright / dark marks make
+        # the pattern unique and non-repeating within one 64 cm tile.
+        blocks = rng.uniform(-70, 70, (8, 8, 3))
         pattern = np.kron(blocks, np.ones((4, 4, 1)))
-        fine = rng.normal(0, 18, (TEXTURE_SIZE, TEXTURE_SIZE, 3))
+        fine = rng.normal(0, 14, (TEXTURE_SIZE, TEXTURE_SIZE, 3))
+        for _ in range(6):
+            r, c = rng.integers(0, TEXTURE_SIZE - 3, 2)
+            pattern[r : r + 3, c : c + 3] = rng.choice([-110.0, 110.0])
         tex[n_struct + k] = hsv_base + pattern + fine
     return np.clip(tex, 0, 255).astype(np.uint8)
 
