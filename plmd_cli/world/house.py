@@ -144,9 +144,10 @@ class House:
         return atomic_write_text(path, self.to_json())
 
     @classmethod
-    def from_dict(cls, d: dict) -> "House":
-        if d.get("format") != HOUSE_FORMAT:
-            raise PlmdError(f"house JSON has format {d.get('format')!r}, expected {HOUSE_FORMAT!r}; regenerate it with `plmd scenes generate`.")
+    def from_dict(cls, d: dict, source: str = "house JSON") -> "House":
+        if not isinstance(d, dict) or d.get("format") != HOUSE_FORMAT:
+            fmt = d.get("format") if isinstance(d, dict) else None
+            raise PlmdError(f"{source} has format {fmt!r}, expected {HOUSE_FORMAT!r}; regenerate it with `plmd scenes generate`.")
         return cls(
             seed=int(d["seed"]),
             shape=d["shape"],
@@ -163,7 +164,7 @@ class House:
         path = Path(path)
         try:
             d = json.loads(path.read_text(encoding="utf-8"))
-            return cls.from_dict(d)
+            return cls.from_dict(d, source=str(path))
         except PlmdError:
             raise
         except (OSError, ValueError, KeyError, TypeError) as e:
