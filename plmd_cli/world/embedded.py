@@ -82,42 +82,51 @@ def _camera(sensor: SensorSpec) -> _Camera:
     return cam
 
 
+def _face_table(scene: Scene) -> np.ndarray:
+    """(F, 9) float32 per face: texture axes u, v (already divided by the texel size) and normal.
+    One gather per frame instead of five."""
+    table = getattr(scene, "_render_face_table", None)
+    if table is None:
+        texel = np.where(scene.face_material < _N_STRUCT, 0.04, 0.02).astype(np.float32)[:, None]  # 1.28 / 0.64 m tiles
+        table = np.ascontiguousarray(
+            np.concatenate([scene.face_t1 / texel, scene.face_t2 / texel, scene.face_normal], axis=1), dtype=np.float32
+        )
+        scene._render_face_table = table
+        scene._render_tex_flat = np.ascontiguousarray(scene.textures.reshape(-1, 3))
+        scene._render_mat_base = (scene.face_material.astype(np.int64) * TEXTURE_SIZE * TEXTURE_SIZE)
+    return table
+
+
 def render(scene: Scene, pose: Pose, sensor: SensorSpec = SensorSpec()):
     """(rgb uint8 (H,W,3), depth float32 (H,W), semantic int16 (H,W), instance int32 (H,W)) at `pose`."""
     cam = _camera(sensor)
+    table = _face_table(scene)
     basis = camera_basis(pose.heading, pose.elevation)
-    dirs = cam.local @ basis  # (N, 3)
+    dirs = cam.local @ basis  # (N, 3) float32
     origin = np.array([pose.x, pose.y, sensor.camera_height_m], np.float32)
-    origins = np.broadcast_to(origin, dirs.shape)
-    t, prim = scene.raycaster.cast(origins, dirs)
+    t, prim = scene.raycaster.cast(np.broadcast_to(origin, dirs.shape), dirs)
     hit = prim >= 0
-    p = np.maximum(prim, 0)
+    p = np.where(hit, prim, 0)
     inst = np.where(hit, scene.face_instance[p], 0).astype(np.int32)
-    sem = np.where(hit, scene.instance_category[inst], -1).astype(np.int16)
-    depth = np.where(hit, t * cam.zfac, 0.0).astype(np.float32)
+    sem = scene.instance_category[inst]
+    t = np.where(hit, t, 0.0).astype(np.float32)
+    depth = t * cam.zfac
     depth[(depth < sensor.min_depth_m) | (depth > sensor.max_depth_m)] = 0.0
     # Texture lookup in the face's tangent frame, then shading.
-    pts = origin + dirs * np.where(hit, t, 0.0)[:, None]
-    mat = scene.face_material[p]
-    texel = np.where(mat < _N_STRUCT, 0.04, 0.02).astype(np.float32)  # 1.28 m / 0.64 m tiles
-    u = np.einsum("nd,nd->n", pts, scene.face_t1[p]) / texel
-    v = np.einsum("nd,nd->n", pts, scene.face_t2[p]) / texel
-    iu = np.floor(u).astype(np.int64) % TEXTURE_SIZE
-    iv = np.floor(v).astype(np.int64) % TEXTURE_SIZE
-    color = scene.textures[mat, iv, iu].astype(np.float32)
-    n = scene.face_normal[p]
+    fd = table[p]  # (N, 9)
+    pts = origin + dirs * t[:, None]
+    u = np.floor(np.einsum("nd,nd->n", pts, fd[:, 0:3])).astype(np.int64) % TEXTURE_SIZE
+    v = np.floor(np.einsum("nd,nd->n", pts, fd[:, 3:6])).astype(np.int64) % TEXTURE_SIZE
+    color = scene._render_tex_flat[scene._render_mat_base[p] + v * TEXTURE_SIZE + u]
+    n = fd[:, 6:9]
     ndotd = np.einsum("nd,nd->n", n, dirs)
-    n = np.where((ndotd > 0)[:, None], -n, n)  # two-sided: face the camera
-    shade = 0.30 + 0.35 * np.abs(ndotd) + 0.35 * np.maximum(n @ _LIGHT, 0.0)
-    shade = shade / (1.0 + 0.04 * t)
-    rgb = np.where(hit[:, None], color * shade[:, None], 0.0)
+    lit = n @ _LIGHT
+    lit = np.where(ndotd > 0, -lit, lit)  # two-sided: the side facing the camera is lit
+    shade = (0.30 + 0.35 * np.abs(ndotd) + 0.35 * np.maximum(lit, 0.0)) / (1.0 + 0.04 * t)
+    shade = np.where(hit, shade, 0.0).astype(np.float32)
+    rgb = np.minimum(color * shade[:, None], 255.0).astype(np.uint8)
     H, W = cam.shape
-    return (
-        np.clip(rgb, 0, 255).astype(np.uint8).reshape(H, W, 3),
-        depth.reshape(H, W),
-        sem.reshape(H, W),
-        inst.reshape(H, W),
-    )
+    return rgb.reshape(H, W, 3), depth.reshape(H, W), sem.reshape(H, W), inst.reshape(H, W)
 
 
 def _wrap(a: float) -> float:

@@ -264,7 +264,34 @@ def _shared(a: Rect, b: Rect):
     return None
 
 
-def _type_rooms(rects: list[Rect], rng: np.random.Generator) -> list[str]:
+def _carve_bathroom(rects: list[Rect], rng: np.random.Generator) -> tuple[list[Rect], int]:
+    """Guillotine rooms come out similar in size; real bathrooms are small. Cut a 2.2-2.6 m slice
+    off the smallest room that can spare it and return (rects, index of the bathroom)."""
+    order = sorted(range(len(rects)), key=lambda i: (rects[i][2] - rects[i][0]) * (rects[i][3] - rects[i][1]))
+    for i in order[: max(1, len(order) - 1)]:  # never the largest (the living room)
+        x0, y0, x1, y1 = rects[i]
+        w, h = x1 - x0, y1 - y0
+        if w * h < 9.0:
+            return rects, i
+        along_x = w >= h
+        long_side = w if along_x else h
+        depth = _snap(rng.uniform(2.2, 2.6))
+        if long_side - depth < MIN_ROOM_SIDE_M:
+            continue
+        if along_x:
+            bath, rest = (x0, y0, x0 + depth, y1), (x0 + depth, y0, x1, y1)
+        else:
+            bath, rest = (x0, y0, x1, y0 + depth), (x0, y0 + depth, x1, y1)
+        if rng.random() < 0.5:  # the slice from the other end
+            bath, rest = ((x1 - depth, y0, x1, y1), (x0, y0, x1 - depth, y1)) if along_x else ((x0, y1 - depth, x1, y1), (x0, y0, x1, y1 - depth))
+        bath = tuple(round(v, 4) for v in bath)
+        rest = tuple(round(v, 4) for v in rest)
+        out = rects[:i] + [bath, rest] + rects[i + 1 :]
+        return out, i
+    return rects, order[0]
+
+
+def _type_rooms(rects: list[Rect], rng: np.random.Generator, bathroom: int | None = None) -> list[str]:
     n = len(rects)
     area = [(r[2] - r[0]) * (r[3] - r[1]) for r in rects]
     order = sorted(range(n), key=lambda i: -area[i])
@@ -272,7 +299,7 @@ def _type_rooms(rects: list[Rect], rng: np.random.Generator) -> list[str]:
     types[order[0]] = "living room"
     if n == 1:
         return types
-    types[order[-1]] = "bathroom"
+    types[order[-1] if bathroom is None else bathroom] = "bathroom"
     rest = [i for i in order if not types[i]]
     for i in rest:
         w, h = rects[i][2] - rects[i][0], rects[i][3] - rects[i][1]
@@ -773,7 +800,8 @@ def generate_house(
     for p, k in zip(pieces, counts):
         rects += _split(p, int(k), rng)
     rects = [tuple(round(v, 4) for v in r) for r in rects]
-    types = _type_rooms(rects, rng)
+    rects, bath = _carve_bathroom(rects, rng)
+    types = _type_rooms(rects, rng, bathroom=bath)
     seen: dict[str, int] = {}
     rooms = []
     for i, (r, t) in enumerate(zip(rects, types)):

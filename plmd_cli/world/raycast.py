@@ -30,6 +30,5 @@ class RayCaster:
         else:
             dists = np.array(np.broadcast_to(np.asarray(tfar, np.float32), (len(o),)), dtype=np.float32)  # writable copy
         res = self._scene.run(o, d, dists=dists, output=1)
-        prim = res["primID"].astype(np.int64)
-        prim[res["geomID"] == -1] = -1  # embree reports RTC_INVALID_GEOMETRY_ID as -1 once cast
-        return res["tfar"].astype(np.float32), prim
+        prim = np.where(res["geomID"] == -1, -1, res["primID"])  # geomID -1: the ray hit nothing
+        return res["tfar"], prim
