@@ -43,13 +43,15 @@ class NetConfig:
         return cls(**d)
 
 
-# Named sizes. `small` is the CPU default (about 10 ms per call at 128 px on 2 threads);
-# `paper` approaches the DDPM UNet the paper uses (tens of GFLOPs per step at 256 px).
+# Named sizes, counted with benchmarks/complete.py (multiply-accumulates of both networks per
+# lockstep step). `small` is the CPU default: 1.09 GMACs at 128 px, about 2.5 s per T = 100
+# completion on 2 laptop-class cores. `paper` is sized like the paper's nets: 32 GMACs per step
+# at 256 px, near the 34.5 G the paper reports per step.
 ARCHITECTURES: dict[str, dict] = {
     "tiny": {"base": 8, "mults": (1, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
-    "small": {"base": 16, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 16},
-    "medium": {"base": 32, "mults": (1, 2, 2, 4), "blocks": 2, "mid_blocks": 1, "fusion_hidden": 32},
-    "paper": {"base": 64, "mults": (1, 2, 4, 8), "blocks": 2, "mid_blocks": 2, "fusion_hidden": 64},
+    "small": {"base": 16, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
+    "medium": {"base": 32, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 16},
+    "paper": {"base": 32, "mults": (1, 2, 2, 4), "blocks": 2, "mid_blocks": 1, "fusion_hidden": 32},
 }
 
 
@@ -116,7 +118,8 @@ class UNet(nn.Module):
             for _ in range(cfg.blocks - 1):
                 level.append(ResBlock(cur, c, temb))
             self.up_blocks.append(level)
-            # Upsample then a conv that already reduces channels: cheaper than the other order.
+            # The channel-reducing conv runs before the nearest upsampling, at a quarter of the
+            # pixels (the full-resolution block that follows smooths the blockiness).
             nxt = ch[i - 1] if i > 0 else c
             self.upsamples.append(nn.Conv2d(cur, nxt, 3, padding=1) if i > 0 else nn.Identity())
             if i > 0:
@@ -150,7 +153,7 @@ class UNet(nn.Module):
             for block in level:
                 x = block(x, temb)
             if not isinstance(up, nn.Identity):
-                x = up(F.interpolate(x, scale_factor=2, mode="nearest"))
+                x = F.interpolate(up(x), scale_factor=2, mode="nearest")
         return self.out(F.silu(x))
 
 
