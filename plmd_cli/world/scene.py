@@ -299,7 +299,12 @@ class Scene:
         pv, tv = sample_edges(self.triangles[f_vert], g.resolution_m / 2)
         pts = np.concatenate([pa, pv])
         tri = np.concatenate([f_area[ta], f_vert[tv]])
-        r, c, ok = _cells(g, pts)
+        # Surfaces lying exactly on a cell border (5 cm-aligned walls) must not bleed into the
+        # next cell: nudge each sample a hair into its solid (against the outward normal) and
+        # towards its triangle's centre before binning.
+        centre = self.triangles[tri].mean(axis=1)
+        probe = pts - 1e-4 * self.face_normal[tri].astype(np.float64) + 1e-6 * (centre - pts)
+        r, c, ok = _cells(g, probe)
         pts, tri = pts[ok], tri[ok]
         z, nz = pts[:, 2], nz_f[tri]
         is_vert = vertical[tri]
@@ -347,6 +352,12 @@ class Scene:
                 fr, fc = self._footprints[ins.id]
                 self.instance_map[fr, fc] = ins.id
                 self._category_layer[fr, fc] = self.instance_category[ins.id]
+
+    def __getstate__(self):
+        # The Embree scene is a C object; rebuild it lazily after unpickling (worker processes).
+        state = dict(self.__dict__)
+        state["_raycaster"] = None
+        return state
 
     # -- public API
     def instance(self, instance_id: int) -> Instance:
