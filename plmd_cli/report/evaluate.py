@@ -314,6 +314,10 @@ def evaluate(
               for p in pairs}
     sources = sorted({src for _, src in scales.values()})
 
+    # Load what can fail before the run folder is created, so a failed start leaves nothing behind.
+    completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
+    needs_nn = any(v.startswith("nn_") for v in variants)
+    index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
     config_doc = {"config": asdict(cfg), "variants": list(variants), "checkpoint_files": _checkpoint_files(cfg),
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
     config_path = out_dir / "config.json"
@@ -330,9 +334,6 @@ def evaluate(
         atomic_write_json(config_path, config_doc)
     done = {r["id"]: r for r in read_jsonl(records_path)}
 
-    completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
-    needs_nn = any(v.startswith("nn_") for v in variants)
-    index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
     # Examples spread over the split (consecutive pairs are often the same scene).
     step = max(1, len(pairs) // cfg.examples) if cfg.examples else 1
     example_ids = [p["id"] for p in pairs[::step][: cfg.examples]]
