@@ -506,8 +506,6 @@ def _on_top(pl: _Placer, objs, parent: HouseObject, kind: str, at=None):
     """A small object on `parent`'s top; `at` = (dx, dy) in the parent's local frame, else random."""
     w, d, h = KINDS[kind].size
     top = parent.z + parent.height
-    if kind in ("tv",):
-        w, d, h = KINDS[kind].size
     rng = pl.rng
     siblings = [o for o in objs if o.parent == parent.id]
     for _ in range(12):

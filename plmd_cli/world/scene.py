@@ -592,7 +592,7 @@ def generate_scene(seed: int, **options) -> Scene:
 
 def load_scene(path, *, agent_radius_m: float = 0.18) -> Scene:
     """A Scene from a house JSON, a mesh (.glb/.gltf/.obj/.ply with a category table), or a
-    top-down semantic map (.npy/.npz)."""
+    top-down semantic map (.npy/.npz one-hot, or a visual label-map .png in the plmd palette)."""
     path = Path(path)
     if not path.exists():
         raise PlmdError(f"scene file {path} does not exist; generate houses with `plmd scenes generate`.")
@@ -601,7 +601,7 @@ def load_scene(path, *, agent_radius_m: float = 0.18) -> Scene:
         from plmd_cli.world.house import House
 
         return scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
-    if suffix in (".npy", ".npz"):
+    if suffix in (".npy", ".npz", ".png"):
         from plmd_cli.world.sources import scene_from_topdown_file
 
         return scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
@@ -609,4 +609,4 @@ def load_scene(path, *, agent_radius_m: float = 0.18) -> Scene:
         from plmd_cli.world.sources import scene_from_mesh_file
 
         return scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
-    raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz).")
+    raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz, or a label-map .png).")

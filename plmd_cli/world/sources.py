@@ -10,6 +10,9 @@ with x (plmd_cli.core.grid). A .npz may carry `map` (or `semmap`), `origin` = (x
 the category's typical height (TYPICAL_HEIGHT_M); cells that are neither floor nor category but
 lie within 30 cm of one become 2.5 m walls; each connected blob of a category is one instance.
 
+A visual label-map .png (plmd palette; row 0 = smallest y, origin (0, 0), 5 cm) works too: free
+cells are the floor, category cells the objects, obstacle cells next to the floor become walls.
+
 Mesh: the mesh file plus a category table `<stem>.categories.json`:
   {"up_axis": "z" | "y", "floor_z": 0.0 (optional; default: the dominant up-facing height),
    "instances": [{"id": 1, "category": "chair", "name": "chair_1"}, ...],
@@ -194,8 +197,31 @@ def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str]
                  grid=scene_grid, agent_radius_m=agent_radius_m, source="topdown")
 
 
-def scene_from_topdown_file(path, *, agent_radius_m: float = 0.18) -> Scene:
+def onehot_from_labels(labels: np.ndarray, palette) -> np.ndarray:
+    """plmd label grid -> (1 + n, H, W) one-hot in the top-down layout (free -> channel 0).
+    Obstacle cells stay in no channel, so the ones next to floor extrude into walls."""
+    from plmd_cli.labelmap import CATEGORY_BASE, FREE
+
+    out = np.zeros((1 + palette.n, *labels.shape), bool)
+    out[0] = labels == FREE
+    for k in range(palette.n):
+        out[1 + k] = labels == CATEGORY_BASE + k
+    return out
+
+
+def scene_from_topdown_file(path, *, agent_radius_m: float = 0.18, palette: str | None = None) -> Scene:
+    """A .npy/.npz one-hot map, or a visual label-map .png in `palette` (default plmd; origin (0, 0), 5 cm)."""
     path = Path(path)
+    if path.suffix.lower() == ".png":
+        from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette, read_label_map
+
+        pal = load_palette(palette or DEFAULT_PALETTE)
+        labels = read_label_map(path, pal)
+        onehot = onehot_from_labels(labels, pal)
+        if not onehot[0].any():
+            raise PlmdError(f"{path} has no free cells in palette {pal.name!r}; draw it with that palette or pass the right one.")
+        grid = GridSpec(labels.shape[0], labels.shape[1], 0.05, 0.0, 0.0)
+        return scene_from_topdown(onehot, grid, list(pal.categories), name=path.stem, agent_radius_m=agent_radius_m)
     onehot, grid, cats = read_topdown_file(path)
     return scene_from_topdown(onehot, grid, cats, name=path.stem, agent_radius_m=agent_radius_m)
 

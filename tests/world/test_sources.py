@@ -139,3 +139,23 @@ def test_cli_bad_scene_exits_1_without_traceback(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1, p.stderr
     assert "Traceback" not in p.stderr and "bad.npy" in p.stderr
+
+
+def test_label_map_png_round_trips_through_a_scene(tmp_path):
+    """`plmd scenes show` output loads back as a scene whose true map matches the original's."""
+    from plmd_cli.labelmap import write_label_map
+
+    pal = load_palette("plmd")
+    src = load_scene(_write_topdown(tmp_path))
+    labels = src.topdown_labels(pal)
+    png = tmp_path / "map.png"
+    write_label_map(png, labels, pal)
+    s = load_scene(png)
+    back = s.topdown_labels(pal)
+    # same grid spacing; origin (0, 0) + a 0.5 m margin => shift by the margin
+    m = int(round(0.5 / 0.05))
+    inner = back[m : m + labels.shape[0], m : m + labels.shape[1]]
+    cats = labels >= CATEGORY_BASE
+    assert (inner[cats] == labels[cats]).mean() > 0.98
+    assert (inner[labels == FREE] == FREE).mean() > 0.98
+    assert any(i.category == "chair" for i in s.instances)

@@ -61,7 +61,7 @@ def register(app: typer.Typer) -> None:
 
     @group.command("show")
     def show_cmd(
-        scene: Annotated[Path, typer.Argument(help="Scene: house .json, mesh (.glb/.obj/.ply) or top-down map (.npy/.npz).")],
+        scene: Annotated[Path, typer.Argument(help="Scene: house .json, mesh (.glb/.obj/.ply) or top-down map (.npy/.npz one-hot, or a label-map .png).")],
         out: Annotated[Path, typer.Option("--out", "-o", help="Output PNG.")],
         palette: Annotated[str, typer.Option("--palette", "-p", help="Palette name or JSON file.")] = "plmd",
         rooms: Annotated[bool, typer.Option("--rooms", help="Write room names on the map (implies --scale 3 unless given).")] = False,
