@@ -458,7 +458,7 @@ _YAW = {"S": 0.0, "N": math.pi, "W": -math.pi / 2, "E": math.pi / 2}
 
 
 def _wall_pose(inner: Rect, side: str, w: float, d: float, t: float, gap: float = 0.0):
-    """Object with its back to `side` of `inner`, at fraction t along the wall. Returns (x, y, yaw, fp, front_dir)."""
+    """Object with its back to `side` of `inner`, at fraction t along the wall: (x, y, yaw, footprint)."""
     x0, y0, x1, y1 = inner
     if side in ("S", "N"):
         x = x0 + w / 2 + t * max(0.0, (x1 - x0) - w)

@@ -154,3 +154,16 @@ def test_goal_image_reidentifies_instance_with_keypoints(house):
     for o in others:
         other, _, _, _ = render(house, o.view_points[0], sensor)
         assert good(rgb, other) < n_same
+
+
+def test_random_walk_in_a_house_never_leaves_navigable_floor(house):
+    sim = EmbeddedSimulator(SensorSpec(width=8, height=6), actuation_noise=True, seed=3)
+    rng = np.random.default_rng(3)
+    obs = sim.reset(house, house.sample_start(rng))
+    collisions = 0
+    for _ in range(400):
+        action = "move_forward" if rng.random() < 0.7 else str(rng.choice(["turn_left", "turn_right"]))
+        obs = sim.step(action)
+        collisions += obs.collided
+        assert house.is_navigable(obs.true_pose.x, obs.true_pose.y)
+    assert collisions > 0  # it did run into things, and was stopped
