@@ -27,10 +27,11 @@ class ExploreConfig:
     replan_every: int = 10
     min_goal_distance_m: float = 1.0
     min_frontier_size: int = 3
+    turn_cost_weight: float = 1.0
     max_goal_steps: int = 80  # give up on a goal not reached in this many steps
     retire_radius_m: float = 0.75
-    max_hole_cells: int = 25  # unknown pockets up to 25 cells (1/16 m^2) are not frontiers
-    collision_block_cells: int = 2  # depth of the blocked patch written in front of a bump
+    max_hole_cells: int = 150  # enclosed unknown pockets up to 150 cells (0.375 m^2: behind or under furniture) are not frontiers
+    collision_half_width_cells: int = 2  # half width of the blocked patch written in front of a bump
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
 
@@ -91,6 +92,8 @@ class FrontierExplorer:
         ctx = (win, trav, a_rc, win.crop(explored), win.crop(obstacle))
         if self.goal is not None and self._goal_age > self.config.max_goal_steps:
             self._retire_goal(self.config.retire_radius_m)  # taking too long: try elsewhere
+        if self.goal is not None and not self._still_frontier(explored, obstacle):
+            self.goal = None  # its unknown neighbours were seen: the frontier moved on
         if self.goal is None or self._since_plan >= self.config.replan_every:
             self._since_plan = 0
             front = self._frontier_cells(*ctx)
@@ -99,7 +102,7 @@ class FrontierExplorer:
                 gr, gc = self.goal[0] - win.r0, self.goal[1] - win.c0
                 keep = 0 <= gr < front.shape[0] and 0 <= gc < front.shape[1] and bool(front[gr, gc])
             if not keep:
-                self._set_goal(self._choose_goal(win, trav, a_rc, front))
+                self._set_goal(self._choose_goal(win, trav, a_rc, front, pose.heading))
         for _attempt in range(3):
             if self.goal is None:
                 return self._remember(Action.TURN_LEFT)  # nothing known to explore: look around
@@ -116,10 +119,11 @@ class FrontierExplorer:
                 # seen later from further away, so retire the whole neighbourhood. Unreachable:
                 # retire just the cell. Then pick a new goal at once.
                 self._retire_goal(self.config.retire_radius_m if reached else 0.0)
-                self._set_goal(self._choose_goal(win, trav, a_rc, self._frontier_cells(*ctx)))
+                self._set_goal(self._choose_goal(win, trav, a_rc, self._frontier_cells(*ctx), pose.heading))
                 self._since_plan = 0
                 continue
-            tx, ty = m.grid.cell_to_world(stg[0] + win.r0, stg[1] + win.c0)
+            aim = self.planner.heading_target(dist, trav, a_rc, stg)
+            tx, ty = m.grid.cell_to_world(aim[0] + win.r0, aim[1] + win.c0)
             return self._remember(self._towards_world(pose, tx, ty))
         return self._remember(Action.TURN_LEFT)
 
@@ -162,7 +166,15 @@ class FrontierExplorer:
                 front = sizes[lab] >= self.config.min_frontier_size
         return front
 
-    def _choose_goal(self, win, trav, a_rc, front) -> tuple[int, int] | None:
+    def _still_frontier(self, explored: np.ndarray, obstacle: np.ndarray) -> bool:
+        r, c = self.goal
+        h, w = explored.shape
+        if obstacle[r, c]:
+            return False
+        nb = explored[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2]
+        return not nb.all()
+
+    def _choose_goal(self, win, trav, a_rc, front, heading: float = 0.0) -> tuple[int, int] | None:
         if not front.any():
             return None
         src = np.zeros(trav.shape, dtype=bool)
@@ -172,21 +184,28 @@ class FrontierExplorer:
         if not np.isfinite(d).any():
             return None
         min_cells = self.config.min_goal_distance_m / self.mapper.grid.resolution_m
-        far = np.where(d >= min_cells, d, np.inf)
-        pick = far if np.isfinite(far).any() else d
+        # Turning costs steps too: add the turns needed to face the goal, in forward-step units,
+        # so that of two similar frontiers the one ahead wins and the agent does not flip-flop.
+        rows, cols = np.indices(d.shape)
+        rel = np.arctan2(rows - a_rc[0], cols - a_rc[1]) - heading
+        rel = np.abs((rel + np.pi) % (2 * np.pi) - np.pi)
+        turn_cells = rel / math.radians(self.agent.turn_deg) * self.config.planner.step_cells
+        cost = d + self.config.turn_cost_weight * turn_cells
+        far = np.where(d >= min_cells, cost, np.inf)
+        pick = far if np.isfinite(far).any() else cost
         k = int(np.argmin(pick))
         r, c = divmod(k, pick.shape[1])
         return (r + win.r0, c + win.c0)
 
     def _mark_collision(self, pose: Pose) -> None:
-        """Block a small patch just in front of the agent, where the bump happened."""
+        """Block the centre positions the failed step aimed at (something the camera missed:
+        too low, too high or too thin for the obstacle band), a small patch 2/3 to 1 step ahead."""
         res = self.mapper.grid.resolution_m
-        ahead = self.agent.radius_m + res
-        half_w = max(1, int(round(self.agent.radius_m / res)))
+        step = self.agent.forward_step_m
+        half_w = self.config.collision_half_width_cells
         c, s = math.cos(pose.heading), math.sin(pose.heading)
-        for depth in range(self.config.collision_block_cells):
+        for fx in np.arange(step * 2 / 3, step + 1e-9, res / 2):
             for lat in range(-half_w, half_w + 1):
-                fx = ahead + depth * res
                 ly = lat * res
                 x = pose.x + fx * c - ly * s
                 y = pose.y + fx * s + ly * c

@@ -8,8 +8,8 @@ Exploration"), vectorised with numpy:
 2. camera height + elevation (tilt) transform -> points in an egocentric, gravity-aligned frame
    (forward, left, up) with z measured from the floor;
 3. height bins of `height_bin_m` (5 cm): a point counts as an obstacle when its bin lies in the
-   obstacle band (25-85 cm by default); every valid point (including the floor in view) marks its
-   cell explored; semantic channels count category points from the same band;
+   obstacle band (25-85 cm by default); every valid point up to the band top (including the floor
+   in view) marks its cell explored; semantic channels count category points from the same band;
 4. the egocentric points are rotated by the heading and translated by the position into the
    geocentric grid. SemExp rotates a rasterised egocentric patch with an affine grid sample; we
    rotate the points before rasterising, which is the same transform without the resampling blur;
@@ -37,8 +37,15 @@ class MapperConfig:
     height_bin_m: float = 0.05  # points are binned in 5 cm slabs before the band test
     obstacle_min_points: int = 1  # SemExp map_pred_threshold = 1 point per cell
     explored_min_points: int = 1  # SemExp exp_pred_threshold = 1
+    # SemExp counts points of any height as explored; we stop at the band top, because a ceiling
+    # or the upper part of a wall seen from afar says nothing about the floor beneath it, and would
+    # paint wall and furniture cells as free space.
+    explored_max_m: float | None = None  # default: obstacle_max_m
     category_min_points: int = 3  # SemExp cat_pred_threshold is 5 on 160x120 frames; 3 keeps cups
     agent_radius_m: float = 0.18  # the agent's footprint is explored free space
+    # A depth hit lies on the surface of what it hit; push it 1 cm further along the ray so that a
+    # surface lying exactly on a cell border lands in the obstacle's cell, not the free one before it.
+    surface_push_m: float = 0.01
     max_range_m: float | None = None  # default: sensor.max_depth_m
     # Far floor is sampled sparsely (at 4 m, consecutive image rows land ~20 cm apart on the floor),
     # which leaves stripes of unknown inside seen rooms. Two floor hits in consecutive rows of one
@@ -138,6 +145,11 @@ class SemanticMapper:
         keep = np.hypot(pts[:, 0], pts[:, 1]) <= max_range + 1e-6
         pts, pix = pts[keep], pix[keep]
 
+        if cfg.surface_push_m:
+            rng = np.hypot(pts[:, 0], pts[:, 1])
+            push = np.where(pts[:, 2] > cfg.floor_max_m, cfg.surface_push_m / np.maximum(rng, 1e-6), 0.0)
+            pts[:, 0] += pts[:, 0] * push
+            pts[:, 1] += pts[:, 1] * push
         # egocentric (forward, left) -> world (x, y): rotate by heading, translate by position
         c, s = math.cos(pose.heading), math.sin(pose.heading)
         wx = pose.x + pts[:, 0] * c - pts[:, 1] * s
@@ -152,7 +164,9 @@ class SemanticMapper:
         zbin_centre = (np.floor(z / cfg.height_bin_m) + 0.5) * cfg.height_bin_m
         band = (zbin_centre >= cfg.obstacle_min_m) & (zbin_centre <= cfg.obstacle_max_m)
 
-        explored = np.bincount(cell, minlength=ncell) >= cfg.explored_min_points
+        top = cfg.explored_max_m if cfg.explored_max_m is not None else cfg.obstacle_max_m
+        low = zbin_centre <= top
+        explored = np.bincount(cell[low], minlength=ncell) >= cfg.explored_min_points
         if cfg.fill_floor_gaps:
             explored.reshape(-1)[self._floor_gap_cells(obs.depth.shape, pix, wx[inb], wy[inb], z)] = True
         obstacle = np.bincount(cell[band], minlength=ncell) >= cfg.obstacle_min_points

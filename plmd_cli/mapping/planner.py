@@ -23,8 +23,11 @@ from plmd_cli.world.types import Action
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    obstacle_dilation_cells: int = 3  # SemExp dilates with disk(3) at 5 cm: ~ the 18 cm agent radius
+    obstacle_dilation_cells: int = 4  # 20 cm: the 18 cm agent radius plus the half cell lost to rasterising
     step_cells: int = 5  # short-term goal ring radius (one 25 cm forward step)
+    # The heading aims at a carrot further down the path when it is in plain sight: the angle to a
+    # 5-cell goal flips sign from step to step, which costs a zig-zag of turns.
+    lookahead_cells: int = 12
     window_margin_cells: int = 20
     goal_reached_cells: float = 2.0
 
@@ -85,7 +88,7 @@ class FMMPlanner:
 
     def traversible(self, obstacle: np.ndarray, blocked: np.ndarray | None, agent_rc: tuple[int, int]) -> np.ndarray:
         trav = ~ndimage.binary_dilation(obstacle, structure=self._selem)
-        if blocked is not None:
+        if blocked is not None:  # centre positions known to collide: already in agent-centre space
             trav &= ~blocked
         # the agent is standing here, so its own neighbourhood is free whatever the map says
         r, c = agent_rc
@@ -96,10 +99,22 @@ class FMMPlanner:
     def distance_to(self, trav: np.ndarray, goal: np.ndarray) -> np.ndarray:
         return geodesic_distance(trav, goal)
 
-    def short_term_goal(self, dist: np.ndarray, agent_rc: tuple[int, int]) -> tuple[tuple[int, int], bool]:
+    def heading_target(self, dist: np.ndarray, trav: np.ndarray, agent_rc: tuple[int, int],
+                       stg: tuple[int, int]) -> tuple[int, int]:
+        """The lookahead carrot if the straight line to it stays traversable, else `stg`."""
+        far, _ = self.short_term_goal(dist, agent_rc, self.config.lookahead_cells)
+        if far == agent_rc or dist[far] >= dist[stg]:
+            return stg
+        n = 2 * self.config.lookahead_cells
+        rr = np.rint(np.linspace(agent_rc[0], far[0], n)).astype(int)
+        cc = np.rint(np.linspace(agent_rc[1], far[1], n)).astype(int)
+        return far if trav[rr[2:], cc[2:]].all() else stg
+
+    def short_term_goal(self, dist: np.ndarray, agent_rc: tuple[int, int],
+                        radius: int | None = None) -> tuple[tuple[int, int], bool]:
         """(stg cell, reached). The stg is the lowest-distance cell within `step_cells` of the agent."""
         r, c = agent_rc
-        s = self.config.step_cells
+        s = self.config.step_cells if radius is None else radius
         h, w = dist.shape
         if not (0 <= r < h and 0 <= c < w):
             return agent_rc, False

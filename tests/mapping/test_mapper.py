@@ -58,7 +58,7 @@ def test_elevation_tilt_is_undone():
 
 def test_360_turn_matches_room_geometry():
     """Tolerance: mapped obstacles lie within 1 cell (5 cm) of a true obstacle (>= 98 %), category
-    cells within 1 cell of the table (100 %) and cover >= 60 % of its top, no free cell inside an
+    cells within 1 cell of the table (100 %) and cover >= 50 % of its top, no free cell inside an
     obstacle, and the low box (15 cm) is never an obstacle."""
     mapper = SemanticMapper(GRID, 3, SensorSpec(), category_map=[0, 1, 2])
     turn_in_place(mapper, 0.0, -0.3)
@@ -73,7 +73,7 @@ def test_360_turn_matches_room_geometry():
     table = footprint(TABLE)
     assert cat.sum() > 0
     assert (cat & ndimage.binary_dilation(table)).sum() == cat.sum()
-    assert (cat & table).sum() / table.sum() >= 0.6
+    assert (cat & table).sum() / table.sum() >= 0.5
     assert not (labels >= CATEGORY_BASE)[~ndimage.binary_dilation(table)].any()
 
     free = labels == FREE

@@ -7,6 +7,7 @@ command works end to end: the CLI never shows a command that is a stub.
 COMMAND_MODULES: list[str] = [
     "palette",
     "maps",
+    "collect",
     "localize",
     "evaluate",
     "train",
