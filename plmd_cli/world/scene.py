@@ -211,7 +211,16 @@ def _cells(grid: GridSpec, pts: np.ndarray):
 
 
 class Scene:
-    """Triangle mesh + instance table + navigable grid; see the module docstring."""
+    """Triangle mesh + instance table + navigable grid; see the module docstring.
+
+    Attributes: name, source ("house" | "mesh" | "topdown"), path (file it came from or None),
+    categories (names; Observation.semantic indexes this list), instances (list[Instance], ids
+    >= 1), grid (GridSpec, 5 cm, the scene plus a 0.5 m margin), and bool (H, W) layers on grid:
+    navigable (agent radius applied, one component), floor, obstacle (0.10-1.50 m),
+    map_obstacle (what the top-down map draws as obstacle); instance_map (int32, top-most
+    instance id per cell, 0 none); room_map (int16 room index, -1 none) + room_names for houses.
+    Per face: triangles (F, 3, 3), face_instance (0 = structure), face_material, face_normal.
+    """
 
     def __init__(
         self,
@@ -233,6 +242,7 @@ class Scene:
     ) -> None:
         self.name = name
         self.source = source
+        self.path: str | None = None
         self.triangles = np.ascontiguousarray(triangles, dtype=np.float64)
         self.face_instance = np.asarray(face_instance, np.int32)
         self.face_material = np.asarray(face_material, np.int32)
@@ -597,16 +607,19 @@ def load_scene(path, *, agent_radius_m: float = 0.18) -> Scene:
     if not path.exists():
         raise PlmdError(f"scene file {path} does not exist; generate houses with `plmd scenes generate`.")
     suffix = path.suffix.lower()
+    if suffix not in (".json", ".npy", ".npz", ".png", ".glb", ".gltf", ".obj", ".ply"):
+        raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz, or a label-map .png).")
     if suffix == ".json":
         from plmd_cli.world.house import House
 
-        return scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
-    if suffix in (".npy", ".npz", ".png"):
+        scene = scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
+    elif suffix in (".npy", ".npz", ".png"):
         from plmd_cli.world.sources import scene_from_topdown_file
 
-        return scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
-    if suffix in (".glb", ".gltf", ".obj", ".ply"):
+        scene = scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
+    else:
         from plmd_cli.world.sources import scene_from_mesh_file
 
-        return scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
-    raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz, or a label-map .png).")
+        scene = scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
+    scene.path = str(path)
+    return scene
