@@ -34,6 +34,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from plmd_cli.core.errors import PlmdError
+from plmd_cli.core.io import atomic_save_png
 from plmd_cli.data.torch_dataset import LabelMapPairs
 from plmd_cli.diffusion.checkpoint import (
     TRAIN_STATE,
@@ -275,6 +276,11 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
         x, c = sample_chains(model, codec.main(inp), codec.guide(inp), cfg.val_steps, "sde", gen)
         labels = torch.where(inp != UNKNOWN, inp, codec.decode(x, c))
         psnr = masked_psnr(codec.image(labels, "combined"), codec.image(target, "combined"), unknown)
+        preview = torch.cat([codec.image(inp, "combined"), codec.image(labels, "combined"),
+                             codec.image(target, "combined")], dim=3)  # rows: input | prediction | target
+        out = {"val_loss": round(loss, 6), "val_psnr": round(psnr, 3)}
+        out["_preview"] = (preview.permute(0, 2, 3, 1).reshape(-1, preview.shape[3], 3).cpu().numpy() * 255).round()
+        return out
     return {"val_loss": round(loss, 6), "val_psnr": round(psnr, 3)}
 
 
@@ -392,6 +398,11 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
     return summary, start
 
 
+def _upscale(img: np.ndarray, min_width: int = 384) -> np.ndarray:
+    k = max(1, min_width // img.shape[1])
+    return np.kron(img, np.ones((k, k, 1), dtype=np.uint8))
+
+
 def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_state, on_progress):
     net = _net_of(model, stage)
     ema_net = _net_of(ema_model, stage)
@@ -454,6 +465,9 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
         status = {"loss": last_loss}
         if val is not None and dist.main and (done % cfg.val_every == 0 or done == cfg.steps):
             metrics = validate(ema_model, val, stage, cfg, dist.device)
+            preview = metrics.pop("_preview", None)
+            if preview is not None:
+                atomic_save_png(Path(cfg.out) / "val_preview.png", _upscale(preview.astype(np.uint8)))
             info["history"].append({"step": done, "train_loss": round(float(np.mean(losses)), 6), **metrics})
             losses = []
             status.update(metrics)

@@ -26,6 +26,8 @@ def register(app: typer.Typer) -> None:
         vector: Annotated[Optional[Path], typer.Option("--vector", help="Also write L^P = [S^P, C^P] as .npz (a folder in folder mode).")] = None,
         device: Annotated[str, typer.Option(help="cpu | cuda.")] = "cpu",
         batch_size: Annotated[int, typer.Option("--batch-size", help="Maps completed together in folder mode.")] = 8,
+        crop: Annotated[str, typer.Option(help="auto | content (square around the observed cells + margin) | none (whole map).")] = "auto",
+        margin: Annotated[float, typer.Option(help="Content-crop margin, as a fraction of the observed extent per side.")] = 0.25,
         snap: Annotated[bool, typer.Option("--snap", help="Map off-palette input colours to the nearest palette colour.")] = False,
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -41,8 +43,16 @@ def register(app: typer.Typer) -> None:
             raise PlmdError(f"--sampler must be sde or ode, got {sampler!r}.")
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
-        completer = Completer.load(checkpoint, device=device, batch_size=batch_size)
+        if crop not in ("auto", "content", "none"):
+            raise PlmdError(f"--crop must be auto, content or none, got {crop!r}.")
+        if not 0 <= margin <= 4:
+            raise PlmdError(f"--margin must lie in [0, 4], got {margin}.")
+        completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin)
         pal = completer.palette
+        stages = completer.config.get("training", {}).get("stages", {})
+        if not stages.get("semantic", {}).get("done"):
+            console.print(f"[yellow]warning:[/] {checkpoint} has no finished semantic stage; "
+                          "its completions come from an untrained or partly trained network.")
         folder = src.is_dir()
         if folder:
             inputs = sorted(p for p in src.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES + TENSOR_SUFFIXES)
