@@ -66,6 +66,7 @@ class TrainConfig:
     max_sigma: float = 30 / 255
     schedule: str = "cosine"
     eps: float = 0.005
+    prediction: str = "x0"  # see model.Denoiser
     lr: float = 1e-4
     betas: tuple[float, float] = (0.9, 0.99)
     ema_decay: float = 0.999
@@ -85,7 +86,8 @@ class TrainConfig:
 
     def model_config(self, resolution: int) -> ModelConfig:
         return ModelConfig(variant=self.variant, arch=self.arch, fusion=self.fusion, resolution=resolution,
-                           T=self.T, max_sigma=self.max_sigma, schedule=self.schedule, eps=self.eps).validate()
+                           T=self.T, max_sigma=self.max_sigma, schedule=self.schedule, eps=self.eps,
+                           prediction=self.prediction).validate()
 
 
 # ---- distributed ------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -23,6 +24,9 @@ def register(app: typer.Typer) -> None:
         arch: Annotated[str, typer.Option(help="Network size: tiny | small | medium | paper.")] = "small",
         fusion: Annotated[str, typer.Option(help="Obstacle fusion of the semantic net: spade | cnn | attention.")] = "spade",
         T: Annotated[int, typer.Option("--T", help="Diffusion steps of the SDE.")] = 100,
+        schedule: Annotated[str, typer.Option(help="Theta schedule: cosine | linear | constant.")] = "cosine",
+        prediction: Annotated[str, typer.Option(help="UNet output: x0 (preconditioned, default) | noise (raw IR-SDE).")] = "x0",
+        loss_weight: Annotated[str, typer.Option("--loss-weight", help="Per-t loss weights: x0 (default) | uniform (IR-SDE).")] = "x0",
         lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-4,
         ema_decay: Annotated[float, typer.Option("--ema-decay", help="EMA decay of the saved weights.")] = 0.999,
         guide_state: Annotated[str, typer.Option("--guide-state", help="How stage 2 gets c_{tau-1}: model | marginal.")] = "model",
@@ -40,7 +44,8 @@ def register(app: typer.Typer) -> None:
 
         cfg = TrainConfig(
             data=str(data), out=str(out), variant=variant, stage=stage, steps=steps, batch_size=batch_size,
-            resolution=resolution, arch=arch, fusion=fusion, T=T, lr=lr, ema_decay=ema_decay,
+            resolution=resolution, arch=arch, fusion=fusion, T=T, schedule=schedule, prediction=prediction,
+            loss_weight=loss_weight, lr=lr, ema_decay=ema_decay,
             guide_state=guide_state, device=device, ckpt_every=ckpt_every, val_every=val_every,
             val_steps=val_steps, augment=not no_augment, resume=resume, seed=seed,
         )
@@ -49,7 +54,9 @@ def register(app: typer.Typer) -> None:
         n_stages = 2 if stage == "all" and variant in VARIANTS and VARIANTS[variant].guide else 1
         seen: dict = {"val": None, "stage": None, "at": 0}
 
-        with progress("training", n_stages * steps) as advance:
+        # Under torchrun only rank 0 reports; the other ranks train silently.
+        rank0 = int(os.environ.get("RANK", "0")) == 0
+        with progress("training", n_stages * steps, disable=not rank0) as advance:
 
             def on_progress(st: str, done: int, total: int, status: dict) -> None:
                 if "val_psnr" in status:
@@ -75,4 +82,5 @@ def register(app: typer.Typer) -> None:
                               + (f", val {v['last_val']}" if "last_val" in v else ""))
             console.print(f"checkpoint written to {out}")
 
-        emit(result, json_output, human)
+        if rank0:
+            emit(result, json_output, human)
