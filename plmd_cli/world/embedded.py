@@ -93,7 +93,8 @@ def _face_table(scene: Scene) -> np.ndarray:
         )
         scene._render_face_table = table
         scene._render_tex_flat = np.ascontiguousarray(scene.textures.reshape(-1, 3))
-        scene._render_mat_base = (scene.face_material.astype(np.int64) * TEXTURE_SIZE * TEXTURE_SIZE)
+        scene._render_mat_base = (scene.face_material.astype(np.int32) * TEXTURE_SIZE * TEXTURE_SIZE)
+        assert TEXTURE_SIZE & (TEXTURE_SIZE - 1) == 0
     return table
 
 
@@ -102,28 +103,33 @@ def render(scene: Scene, pose: Pose, sensor: SensorSpec = SensorSpec()):
     cam = _camera(sensor)
     table = _face_table(scene)
     basis = camera_basis(pose.heading, pose.elevation)
-    dirs = cam.local @ basis  # (N, 3) float32
+    # Elementwise rather than `local @ basis`: BLAS threads make that matmul 50x slower under load.
+    loc = cam.local
+    dirs = loc[:, 0:1] * basis[0] + loc[:, 1:2] * basis[1] + loc[:, 2:3] * basis[2]  # (N, 3) float32
     origin = np.array([pose.x, pose.y, sensor.camera_height_m], np.float32)
     t, prim = scene.raycaster.cast(np.broadcast_to(origin, dirs.shape), dirs)
     hit = prim >= 0
     p = np.where(hit, prim, 0)
-    inst = np.where(hit, scene.face_instance[p], 0).astype(np.int32)
+    inst = scene.face_instance[p]
+    inst[~hit] = 0
     sem = scene.instance_category[inst]
-    t = np.where(hit, t, 0.0).astype(np.float32)
+    t[~hit] = 0.0
     depth = t * cam.zfac
     depth[(depth < sensor.min_depth_m) | (depth > sensor.max_depth_m)] = 0.0
-    # Texture lookup in the face's tangent frame, then shading.
+    # Texture lookup in the face's tangent frame (TEXTURE_SIZE is a power of two: & wraps), then shading.
     fd = table[p]  # (N, 9)
-    pts = origin + dirs * t[:, None]
-    u = np.floor(np.einsum("nd,nd->n", pts, fd[:, 0:3])).astype(np.int64) % TEXTURE_SIZE
-    v = np.floor(np.einsum("nd,nd->n", pts, fd[:, 3:6])).astype(np.int64) % TEXTURE_SIZE
-    color = scene._render_tex_flat[scene._render_mat_base[p] + v * TEXTURE_SIZE + u]
+    pts = dirs * t[:, None]
+    pts += origin
+    mask = TEXTURE_SIZE - 1
+    u = np.floor(np.einsum("nd,nd->n", pts, fd[:, 0:3])).astype(np.int32) & mask
+    v = np.floor(np.einsum("nd,nd->n", pts, fd[:, 3:6])).astype(np.int32) & mask
+    color = scene._render_tex_flat[scene._render_mat_base[p] + (v * TEXTURE_SIZE + u)]
     n = fd[:, 6:9]
     ndotd = np.einsum("nd,nd->n", n, dirs)
-    lit = n @ _LIGHT
+    lit = n[:, 0] * _LIGHT[0] + n[:, 1] * _LIGHT[1] + n[:, 2] * _LIGHT[2]
     lit = np.where(ndotd > 0, -lit, lit)  # two-sided: the side facing the camera is lit
     shade = (0.30 + 0.35 * np.abs(ndotd) + 0.35 * np.maximum(lit, 0.0)) / (1.0 + 0.04 * t)
-    shade = np.where(hit, shade, 0.0).astype(np.float32)
+    shade[~hit] = 0.0
     rgb = np.minimum(color * shade[:, None], 255.0).astype(np.uint8)
     H, W = cam.shape
     return rgb.reshape(H, W, 3), depth.reshape(H, W), sem.reshape(H, W), inst.reshape(H, W)

@@ -159,3 +159,14 @@ def test_label_map_png_round_trips_through_a_scene(tmp_path):
     assert (inner[cats] == labels[cats]).mean() > 0.98
     assert (inner[labels == FREE] == FREE).mean() > 0.98
     assert any(i.category == "chair" for i in s.instances)
+
+
+def test_habitat_adapter_without_habitat_sim_says_how_to_install():
+    import importlib.util
+
+    from plmd_cli.world.habitat_adapter import HabitatSimulator
+
+    if importlib.util.find_spec("habitat_sim") is not None:
+        pytest.skip("habitat-sim is installed")
+    with pytest.raises(PlmdError, match="conda install habitat-sim"):
+        HabitatSimulator()
