@@ -32,6 +32,7 @@ def test_generate_is_deterministic_resumable_and_show_draws_the_true_map(tmp_pat
     p = _plmd("scenes", "generate", "--count", "2", "--seed", "5", "--max-area", "70", "--out", a, "--json")
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout)["written"] == 2
+    assert sorted(x.name for x in a.iterdir() if not x.name.startswith(".")) == ["house-000005.json", "house-000006.json"]
     assert _plmd("scenes", "generate", "--count", "2", "--seed", "5", "--max-area", "70", "--out", b).returncode == 0
     for name in ("house-000005.json", "house-000006.json"):
         assert (a / name).read_bytes() == (b / name).read_bytes()

@@ -40,7 +40,8 @@ def register(app: typer.Typer) -> None:
         options = {"min_area": min_area, "max_area": max_area, "shape": shape}
         generate_house(seed, **options, furnish=False)  # validates the options before any work
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(out / "scenes-config.json", {"count": count, "seed": seed, **options})
+        # hidden, so a folder of houses holds only scenes (plmd collect --scene-dir loads every file)
+        atomic_write_json(out / ".scenes-config.json", {"count": count, "seed": seed, **options})
         written, kept, rows = 0, 0, []
         with progress("houses", count) as advance:
             for i in range(count):
