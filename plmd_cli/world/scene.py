@@ -305,7 +305,7 @@ class Scene:
         vertical = np.abs(nz_f) < 0.1
         f_area = np.nonzero(useful & ~vertical)[0]
         f_vert = np.nonzero(useful & vertical)[0]
-        pa, ta = sample_triangles(self.triangles[f_area], g.resolution_m / 2)
+        pa, ta = sample_triangles(self.triangles[f_area], g.resolution_m * 0.7)  # <= 1 cell between samples
         pv, tv = sample_edges(self.triangles[f_vert], g.resolution_m / 2)
         pts = np.concatenate([pa, pv])
         tri = np.concatenate([f_area[ta], f_vert[tv]])
