@@ -125,6 +125,7 @@ def main() -> None:
     if args.paper_flops and args.arch != "paper":
         runs += [("paper", int(r), "0") for r in args.resolutions.split(",")]
     results = []
+    load_before = round(os.getloadavg()[0], 2)
     env = dict(os.environ, OMP_NUM_THREADS=str(args.threads))
     for arch, res, latency in runs:
         print(f"benchmark: {arch} at {res} px{' (FLOPs only)' if latency == '0' else ''} ...", file=sys.stderr)
@@ -138,8 +139,11 @@ def main() -> None:
 
     import torch
 
+    # Load average: on a shared machine other processes inflate the latencies; read them with it.
     print(json.dumps({"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                                  "torch": torch.__version__}, "results": results}, indent=2))
+                                  "torch": torch.__version__, "loadavg_1m_before": load_before,
+                                  "loadavg_1m_after": round(os.getloadavg()[0], 2)},
+                      "results": results}, indent=2))
 
 
 if __name__ == "__main__":

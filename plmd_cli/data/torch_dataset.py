@@ -87,7 +87,9 @@ class LabelMapPairs(Dataset):
         self.records = [r for r in records if split is None or r.get("split") == split]
         if not self.records:
             raise PlmdError(f"{self.root} has no '{split}' pairs in manifest.jsonl; collect more data or pick another split.")
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = {} if cache else None
+        # Decoded pairs are cached (two int16 grids each) unless that would pass ~2 GB.
+        fits = len(self.records) * 4 * self.resolution**2 < 2 * 2**30
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = {} if cache and fits else None
 
     def __len__(self) -> int:
         return len(self.records)

@@ -16,7 +16,7 @@ representation can draw, so it never produces a colour outside the palette.
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn

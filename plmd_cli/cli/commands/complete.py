@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 from typing import Annotated, Optional
 
-import numpy as np
 import typer
 
 from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
