@@ -28,6 +28,7 @@ class ExploreConfig:
     min_goal_distance_m: float = 1.0
     min_frontier_size: int = 3
     turn_cost_weight: float = 1.0
+    walking_tolerance: float = 0.5  # x turn_deg: heading error accepted before turning while walking (0.5 = SemExp)
     max_goal_steps: int = 80  # give up on a goal not reached in this many steps
     retire_radius_m: float = 0.75
     max_hole_cells: int = 150  # enclosed unknown pockets up to 150 cells (0.375 m^2: behind or under furniture) are not frontiers
@@ -148,7 +149,10 @@ class FrontierExplorer:
     # -------------------------------------------------------------------------------------
     def _towards_world(self, pose: Pose, tx: float, ty: float) -> Action:
         # action_towards works in (row, col) = (y, x) coordinates
-        return action_towards((pose.y, pose.x), pose.heading, (ty, tx), self.agent.turn_deg)
+        # Hysteresis: while walking, tolerate a wider error before turning. With 30-degree turns a
+        # path 15 degrees off every heading otherwise costs a turn per step (F T F T ...).
+        tol = self.agent.turn_deg * (self.config.walking_tolerance if self._last_action == Action.MOVE_FORWARD else 0.5)
+        return action_towards((pose.y, pose.x), pose.heading, (ty, tx), self.agent.turn_deg, tol)
 
     def _remember(self, a: Action) -> Action:
         self._last_action = a

@@ -131,8 +131,9 @@ class FMMPlanner:
         return (r0 + pr, c0 + pc), False
 
 
-def action_towards(agent_rc: tuple[int, int], heading: float, target_rc: tuple[float, float], turn_deg: float) -> Action:
-    """Turn until the target is within half a turn of the heading, then step forward.
+def action_towards(agent_rc: tuple[int, int], heading: float, target_rc: tuple[float, float], turn_deg: float,
+                   tolerance_deg: float | None = None) -> Action:
+    """Turn until the target is within `tolerance_deg` (default half a turn) of the heading, then step.
 
     Rows grow with y and columns with x, so atan2(drow, dcol) is the world angle.
     """
@@ -142,7 +143,7 @@ def action_towards(agent_rc: tuple[int, int], heading: float, target_rc: tuple[f
         return Action.TURN_LEFT
     rel = math.atan2(dr, dc) - heading
     rel = (rel + math.pi) % (2 * math.pi) - math.pi
-    half = math.radians(turn_deg) / 2.0
+    half = math.radians(turn_deg / 2.0 if tolerance_deg is None else tolerance_deg)
     if rel > half:
         return Action.TURN_LEFT
     if rel < -half:
