@@ -99,3 +99,21 @@ def test_cli_train_then_resume_and_errors(tiny_dataset, tmp_path, capsys):
     # Resuming into a folder trained with another configuration is refused.
     code, cap = _run(args[:-1] + ["--steps", "4", "--resume", "--fusion", "cnn"], capsys)
     assert code == 1 and "configuration" in cap.err
+
+
+def test_cli_train_config_file_with_flag_override(tiny_dataset, tmp_path, capsys):
+    toml = tmp_path / "train.toml"
+    toml.write_text(f'[train]\ndata = "{tiny_dataset}"\nout = "{tmp_path / "ck"}"\narch = "tiny"\nT = 10\n'
+                    'steps = 5\nbatch_size = 2\nval_steps = 2\nvariant = "ir-sde"\n')
+    code, cap = _run(["train", "--config", str(toml), "--steps", "2", "--json"], capsys)
+    assert code in (0, None), cap.err
+    res = json.loads(cap.out)
+    assert res["variant"] == "ir-sde" and res["stages"]["semantic"]["steps_done"] == 2  # the flag won
+    saved = json.loads((tmp_path / "ck" / "config.json").read_text())
+    assert saved["training"]["train_config"]["T"] == 10 and saved["model"]["arch"] == "tiny"
+    toml.write_text('steps = "many"\n')
+    code, cap = _run(["train", "--config", str(toml)], capsys)
+    assert code == 1 and "steps" in cap.err
+    toml.write_text('stepz = 3\n')
+    code, cap = _run(["train", "--config", str(toml)], capsys)
+    assert code == 1 and "stepz" in cap.err

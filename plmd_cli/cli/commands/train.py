@@ -4,18 +4,59 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Optional
 
 import typer
 
 from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+from plmd_cli.core.errors import PlmdError
+
+
+# CLI parameter -> TrainConfig field, where the names differ.
+_PARAM_OF_FIELD = {"augment": "no_augment"}
+
+
+def _from_toml(path: Path, ctx: typer.Context, config_cls) -> dict:
+    """Settings from a TOML file (top level or a [train] table), minus flags given explicitly."""
+    import tomllib
+    from dataclasses import fields
+
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise PlmdError(f"--config {path} does not exist.") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise PlmdError(f"--config {path} is not valid TOML ({e}).") from None
+    doc = doc.get("train", doc)
+    known = {f.name for f in fields(config_cls)}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise PlmdError(f"--config {path}: unknown setting(s) {', '.join(unknown)}; use TrainConfig field names.")
+    defaults = {f.name: f.default for f in fields(config_cls)}
+    out = {}
+    for key, value in doc.items():
+        want = type(defaults[key]) if key in defaults and not isinstance(defaults[key], type(fields)) else None
+        if want in (int, float, str, bool, tuple):
+            ok = isinstance(value, list) if want is tuple else (
+                isinstance(value, (int, float)) and not isinstance(value, bool) if want is float else
+                isinstance(value, want) and (want is bool or not isinstance(value, bool)))
+            if not ok:
+                raise PlmdError(f"--config {path}: '{key}' must be a {want.__name__}, got {value!r}.")
+        param = _PARAM_OF_FIELD.get(key, key)
+        source = ctx.get_parameter_source(param)
+        if source is not None and source.name == "COMMANDLINE":
+            continue
+        out[key] = value
+    return out
 
 
 def register(app: typer.Typer) -> None:
     @app.command("train")
     def train_cmd(
-        data: Annotated[Path, typer.Option("--data", help="Dataset folder (from `plmd collect`).")],
-        out: Annotated[Path, typer.Option("--out", help="Checkpoint folder to write (and resume from).")],
+        ctx: typer.Context,
+        data: Annotated[Optional[Path], typer.Option("--data", help="Dataset folder (from `plmd collect`).")] = None,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Checkpoint folder to write (and resume from).")] = None,
+        config: Annotated[Optional[Path], typer.Option("--config", help="TOML file of training settings (TrainConfig field names); flags given on the command line win.")] = None,
         variant: Annotated[str, typer.Option(help="plmd | ir-sde | no-obstacle | strdiffusion.")] = "plmd",
         stage: Annotated[str, typer.Option(help="obstacle | semantic | all (obstacle first, then semantic).")] = "all",
         steps: Annotated[int, typer.Option(help="Optimisation steps per stage.")] = 2000,
@@ -42,13 +83,22 @@ def register(app: typer.Typer) -> None:
         """Train the obstacle network, then the obstacle-conditioned semantic network."""
         from plmd_cli.diffusion.train import TrainConfig, train
 
-        cfg = TrainConfig(
-            data=str(data), out=str(out), variant=variant, stage=stage, steps=steps, batch_size=batch_size,
+        settings = dict(
+            data=data, out=out, variant=variant, stage=stage, steps=steps, batch_size=batch_size,
             resolution=resolution, arch=arch, fusion=fusion, T=T, schedule=schedule, prediction=prediction,
             loss_weight=loss_weight, lr=lr, ema_decay=ema_decay,
             guide_state=guide_state, device=device, ckpt_every=ckpt_every, val_every=val_every,
             val_steps=val_steps, augment=not no_augment, resume=resume, seed=seed,
         )
+        if config is not None:
+            settings.update(_from_toml(config, ctx, TrainConfig))
+        if settings["data"] is None or settings["out"] is None:
+            raise PlmdError("give --data and --out (on the command line or in the --config file).")
+        settings["data"], settings["out"] = str(settings["data"]), str(settings["out"])
+        if "betas" in settings:
+            settings["betas"] = tuple(settings["betas"])
+        cfg = TrainConfig(**settings)
+        variant, stage, steps, out = cfg.variant, cfg.stage, cfg.steps, Path(cfg.out)
         from plmd_cli.diffusion.model import VARIANTS
 
         n_stages = 2 if stage == "all" and variant in VARIANTS and VARIANTS[variant].guide else 1
