@@ -72,7 +72,44 @@ def save_checkpoint(
         "training": training,
         "files": files,
     })
+    atomic_write_bytes(out / "MODEL_CARD.md", model_card(model, training).encode())
     return out
+
+
+def model_card(model: PlmdModel, training: dict) -> str:
+    """A human summary next to the weights (regenerated with every checkpoint)."""
+    cfg = model.cfg
+    n_main = sum(p.numel() for p in model.main_net.parameters())
+    n_guide = sum(p.numel() for p in model.guide_net.parameters()) if model.guide_net is not None else 0
+    lines = [
+        f"# plmd checkpoint: {cfg.variant} / {cfg.arch}",
+        "",
+        f"- plmd {__version__}, checkpoint format {CHECKPOINT_FORMAT_VERSION}",
+        f"- variant `{cfg.variant}`: main chain `{cfg.spec.main}`, guide chain `{cfg.spec.guide}`"
+        + (f", fusion `{cfg.fusion}`" if cfg.spec.guide else ""),
+        f"- architecture `{cfg.arch}`: {n_main:,} main + {n_guide:,} guide parameters; prediction `{cfg.prediction}`",
+        f"- SDE: T = {cfg.T}, lambda = {cfg.max_sigma:.4f}, schedule `{cfg.schedule}`, eps = {cfg.eps}",
+        f"- palette `{model.palette.name}` (sha256 {model.palette.sha256[:12]}...), resolution {cfg.resolution} px",
+        f"- dataset: {training.get('dataset', 'unknown')} {training.get('dataset_pairs', '')}",
+        "",
+        "## Training",
+        "",
+    ]
+    for stage, info in training.get("stages", {}).items():
+        last = info.get("history", [{}])[-1] if info.get("history") else {}
+        lines.append(f"- {stage}: {info.get('steps_done', 0)} steps, done = {info.get('done')}, "
+                     f"final loss {info.get('final_loss')}, last validation {last or 'none'}")
+    if not training.get("stages"):
+        lines.append("- untrained")
+    lines += ["", "## Use", "",
+              "```python",
+              "from plmd_cli.diffusion.complete import Completer",
+              "completer = Completer.load(\"<this folder>\")",
+              "lp = completer.complete_tensor(map_tensor)   # (n+4, H, W) -> L^P (n+2, H, W)",
+              "```", "",
+              "Completions are hypotheses for unknown cells only; observed cells are returned unchanged. "
+              "The model knows only the layouts of its training data.", ""]
+    return "\n".join(lines)
 
 
 def read_checkpoint_config(path: str | os.PathLike) -> dict:
