@@ -35,6 +35,14 @@ def obstacle_iou(built: np.ndarray, truth: np.ndarray) -> float:
     return float((a & b).sum() / union) if union else 1.0
 
 
+def open_doorways(scene, truth: np.ndarray) -> np.ndarray:
+    from plmd_cli.labelmap import FREE
+
+    out = truth.copy()
+    out[(truth == OBSTACLE) & scene.floor & ~scene.obstacle] = FREE
+    return out
+
+
 def folder_bytes(root: Path) -> int:
     return sum(p.stat().st_size for p in (root / "pairs").iterdir()) + (root / "manifest.jsonl").stat().st_size
 
@@ -64,6 +72,9 @@ def main() -> None:
             "navigable_m2": round(float(nav.sum()) * scene.grid.resolution_m ** 2, 1),
             "explored_fraction": round(float((mapper.explored & nav).sum() / nav.sum()), 4),
             "obstacle_iou": round(obstacle_iou(built, truth), 4),
+            # the true map draws doorways closed (the lintel above them counts as an obstacle);
+            # this variant reopens floor cells that have no obstacle at body height
+            "obstacle_iou_doors_open": round(obstacle_iou(built, open_doorways(scene, truth)), 4),
             "ms_per_step": round(1000 * dt / args.steps, 1),
         })
         print(json.dumps(per_house[-1]), file=sys.stderr)
@@ -89,6 +100,7 @@ def main() -> None:
         "steps": args.steps,
         "mean_explored_fraction": round(float(np.mean([h["explored_fraction"] for h in per_house])), 4),
         "mean_obstacle_iou": round(float(np.mean([h["obstacle_iou"] for h in per_house])), 4),
+        "mean_obstacle_iou_doors_open": round(float(np.mean([h["obstacle_iou_doors_open"] for h in per_house])), 4),
         "per_house": per_house,
         "collect": {
             "scenes": args.collect_scenes,

@@ -82,7 +82,7 @@ class SceneRef:
 
 def scene_refs(cfg: CollectConfig) -> list[SceneRef]:
     if cfg.scene_dir is None:
-        return [SceneRef(i, f"h{i:04d}", f"procedural:{cfg.seed + i}", f"house_{cfg.seed + i:04d}")
+        return [SceneRef(i, f"h{i:04d}", f"procedural:{cfg.seed + i}", f"house-{cfg.seed + i:06d}")
                 for i in range(cfg.scenes)]
     root = Path(cfg.scene_dir)
     if not root.is_dir():

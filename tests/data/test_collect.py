@@ -120,3 +120,17 @@ def test_other_settings_in_the_same_folder_refused(reference, capsys):
     out, _ = reference
     code = cli(["collect", *TINY[:-2], "--seed", "4", "--out", str(out)])
     assert code == 1 and "other settings" in capsys.readouterr().err
+
+
+def test_scene_dir_of_house_files(tmp_path):
+    from plmd_cli.world import generate_house
+
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for seed in (1, 2):
+        generate_house(seed).save(scenes / f"home{seed}.json")
+    cfg = CollectConfig(scene_dir=str(scenes), steps=20, every=10, resolution=32, min_pixels=10)
+    res = collect(cfg, tmp_path / "data")
+    ds = open_dataset(tmp_path / "data")
+    assert {r["scene"] for r in ds.records} == {"home1", "home2"}
+    assert res["counts"]["scenes_train"] == 1 and res["counts"]["scenes_val"] == 1
