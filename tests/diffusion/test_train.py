@@ -135,3 +135,10 @@ def test_ddp_two_ranks_match_each_other_and_single_process(tiny_dataset, tmp_pat
         assert torch.equal(r0[k], r1[k]), k  # ranks identical
         torch.testing.assert_close(r0[k], single[k], rtol=1e-5, atol=1e-6, msg=k)  # == one process
     assert any(not torch.equal(r0[k], torch.zeros_like(r0[k])) for k in r0)
+
+
+def test_nan_guard_skips_bad_steps_then_stops_with_a_clear_error(tiny_dataset, tmp_path):
+    # An absurd learning rate blows the weights up after one step; every later step is non-finite.
+    with pytest.raises(PlmdError, match="diverged"):
+        train(_cfg(tiny_dataset, tmp_path / "ck", stage="obstacle", steps=50, lr=1e30, max_bad_steps=3))
+    assert not (tmp_path / "ck" / "config.json").exists()  # nothing half-trusted was written

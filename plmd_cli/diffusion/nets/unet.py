@@ -44,7 +44,7 @@ class NetConfig:
 
 
 # Named sizes, counted with benchmarks/complete.py (multiply-accumulates of both networks per
-# lockstep step). `small` is the CPU default: 1.09 GMACs at 128 px, about 2.5 s per T = 100
+# lockstep step). `small` is the CPU default: 1.09 GMACs at 128 px, about 3 s per T = 100
 # completion on 2 laptop-class cores. `paper` is sized like the paper's nets: 32 GMACs per step
 # at 256 px, near the 34.5 G the paper reports per step.
 ARCHITECTURES: dict[str, dict] = {
