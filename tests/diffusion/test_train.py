@@ -142,3 +142,17 @@ def test_nan_guard_skips_bad_steps_then_stops_with_a_clear_error(tiny_dataset, t
     with pytest.raises(PlmdError, match="diverged"):
         train(_cfg(tiny_dataset, tmp_path / "ck", stage="obstacle", steps=50, lr=1e30, max_bad_steps=3))
     assert not (tmp_path / "ck" / "config.json").exists()  # nothing half-trusted was written
+
+
+@pytest.mark.parametrize("variant,fusion", [("plmd", "cnn"), ("plmd", "attention"), ("ir-sde", "spade"),
+                                            ("no-obstacle", "spade"), ("strdiffusion", "spade")])
+def test_every_variant_and_fusion_trains_and_completes(tiny_dataset, tmp_path, variant, fusion):
+    out = tmp_path / "ck"
+    summary = train(_cfg(tiny_dataset, out, variant=variant, fusion=fusion, steps=2, val_every=2))
+    assert all(s["done"] for s in summary["stages"].values())
+    assert set(summary["stages"]) == ({"semantic"} if variant in ("ir-sde", "no-obstacle") else {"obstacle", "semantic"})
+    completer = Completer.load(out)
+    assert completer.variant == variant
+    inp = LabelMapPairs(tiny_dataset, split="val").labels(0)[1]
+    pred = completer.complete_labels(inp, steps=3)
+    np.testing.assert_array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
