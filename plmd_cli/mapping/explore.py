@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from plmd_cli.mapping.frontier import frontier_mask
+from plmd_cli.mapping.frontier import fill_small_holes, frontier_mask
 from plmd_cli.mapping.mapper import SemanticMapper
 from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, action_towards, known_window
 from plmd_cli.world.types import Action, AgentSpec, Observation, Pose
@@ -28,6 +28,8 @@ class ExploreConfig:
     min_goal_distance_m: float = 1.0
     min_frontier_size: int = 3
     turn_cost_weight: float = 1.0
+    gain_weight: float = 0.0  # cost cells per unknown cell near the frontier; off: no gain measured over 6 houses
+    gain_radius_m: float = 1.0
     walking_tolerance: float = 0.5  # x turn_deg: heading error accepted before turning while walking (0.5 = SemExp)
     max_goal_steps: int = 80  # give up on a goal not reached in this many steps
     retire_radius_m: float = 0.75
@@ -103,7 +105,7 @@ class FrontierExplorer:
                 gr, gc = self.goal[0] - win.r0, self.goal[1] - win.c0
                 keep = 0 <= gr < front.shape[0] and 0 <= gc < front.shape[1] and bool(front[gr, gc])
             if not keep:
-                self._set_goal(self._choose_goal(win, trav, a_rc, front, pose.heading))
+                self._set_goal(self._choose_goal(win, trav, a_rc, front, pose.heading, win.crop(explored)))
         for _attempt in range(3):
             if self.goal is None:
                 return self._remember(Action.TURN_LEFT)  # nothing known to explore: look around
@@ -120,7 +122,7 @@ class FrontierExplorer:
                 # seen later from further away, so retire the whole neighbourhood. Unreachable:
                 # retire just the cell. Then pick a new goal at once.
                 self._retire_goal(self.config.retire_radius_m if reached else 0.0)
-                self._set_goal(self._choose_goal(win, trav, a_rc, self._frontier_cells(*ctx), pose.heading))
+                self._set_goal(self._choose_goal(win, trav, a_rc, self._frontier_cells(*ctx), pose.heading, win.crop(explored)))
                 self._since_plan = 0
                 continue
             aim = self.planner.heading_target(dist, trav, a_rc, stg)
@@ -178,7 +180,7 @@ class FrontierExplorer:
         nb = explored[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2]
         return not nb.all()
 
-    def _choose_goal(self, win, trav, a_rc, front, heading: float = 0.0) -> tuple[int, int] | None:
+    def _choose_goal(self, win, trav, a_rc, front, heading: float = 0.0, explored=None) -> tuple[int, int] | None:
         if not front.any():
             return None
         src = np.zeros(trav.shape, dtype=bool)
@@ -195,6 +197,15 @@ class FrontierExplorer:
         rel = np.abs((rel + np.pi) % (2 * np.pi) - np.pi)
         turn_cells = rel / math.radians(self.agent.turn_deg) * self.config.planner.step_cells
         cost = d + self.config.turn_cost_weight * turn_cells
+        if self.config.gain_weight > 0:
+            # Information gain: unknown cells in a box around the frontier cell. A doorway into an
+            # unseen room beats a sliver of unknown behind a sofa at the same distance.
+            from scipy import ndimage
+
+            k = 2 * int(round(self.config.gain_radius_m / self.mapper.grid.resolution_m)) + 1
+            unknown = ~fill_small_holes(explored, self.config.max_hole_cells)
+            gain = ndimage.uniform_filter(unknown.astype(np.float32), size=k, mode="constant") * (k * k)
+            cost = cost - self.config.gain_weight * gain
         far = np.where(d >= min_cells, cost, np.inf)
         pick = far if np.isfinite(far).any() else cost
         k = int(np.argmin(pick))
