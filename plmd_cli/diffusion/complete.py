@@ -55,13 +55,14 @@ class Crop:
     size: int
 
 
-def content_crop(observed: np.ndarray, margin: float) -> Crop | None:
+def content_crop(observed: np.ndarray, margin: float, min_size: int = 1) -> Crop | None:
+    """Square around the observed cells, grown by `margin` of their extent on each side."""
     rows, cols = np.nonzero(observed)
     if rows.size == 0:
         return None
     r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
     side = max(r1 - r0, c1 - c0)
-    size = int(np.ceil(side * (1 + 2 * margin))) or 1
+    size = max(int(np.ceil(side * (1 + 2 * margin))), min_size, 1)
     top = int((r0 + r1) // 2 - size // 2)
     left = int((c0 + c1) // 2 - size // 2)
     return Crop(top, left, size)
@@ -168,7 +169,9 @@ class Completer:
             if crop_mode == "none" or (crop_mode == "auto" and model_frame):
                 window = whole_map_crop(labels.shape)
             else:
-                window = content_crop(labels != UNKNOWN, self.crop_margin)
+                # Never zoom in more than 2x: a few observed cells blown up to the model
+                # resolution would be far from the scale the model was trained at.
+                window = content_crop(labels != UNKNOWN, self.crop_margin, min_size=self.resolution // 2)
             jobs.append((i, labels, window))
         for k in range(0, len(jobs), self.batch_size):
             chunk = jobs[k : k + self.batch_size]

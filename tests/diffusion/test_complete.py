@@ -167,3 +167,16 @@ def test_cli_complete_palette_mismatch_and_bad_checkpoint_exit_1(tiny_checkpoint
     assert code == 1 and "Traceback" not in cap.err and "palette" in cap.err
     code, cap = _run(["complete", str(src), "--out", str(tmp_path / "o.png"), "--checkpoint", str(tmp_path)], capsys)
     assert code == 1 and "Traceback" not in cap.err and "checkpoint" in cap.err
+
+
+def test_content_crop_is_a_square_around_the_observations():
+    from plmd_cli.diffusion.complete import content_crop, whole_map_crop
+
+    obs = np.zeros((50, 80), bool)
+    obs[10:20, 30:36] = True
+    crop = content_crop(obs, margin=0.25)
+    assert crop.size == 15  # 10 cells of extent + 2 x 25 %
+    assert crop.top <= 10 and crop.top + crop.size >= 20 and crop.left <= 30 and crop.left + crop.size >= 36
+    assert content_crop(obs, 0.25, min_size=32).size == 32
+    assert content_crop(np.zeros((4, 4), bool), 0.25) is None
+    assert whole_map_crop((50, 80)) == whole_map_crop((50, 80)) and whole_map_crop((50, 80)).size == 80
