@@ -95,3 +95,21 @@ def test_changed_settings_refuse_to_mix(maps_dir, tmp_path):
         import_maps(FromMapsConfig(source=str(maps_dir), resolution=48, min_pixels=10), tmp_path / "d")
     meta = json.loads((tmp_path / "d" / "dataset.json").read_text())
     assert meta["resolution"] == 32
+
+
+def test_cli_from_maps(maps_dir, tmp_path, capsys):
+    from plmd_cli.cli.app import main
+
+    def cli(argv):
+        try:
+            main(argv)
+        except SystemExit as e:
+            return e.code
+        return 0
+
+    assert cli(["collect", "--from-maps", str(maps_dir), "--out", str(tmp_path / "d"),
+                "--resolution", "32", "--min-pixels", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["counts"]["train"] + out["counts"]["val"] == 18
+    assert cli(["collect", "--from-maps", str(maps_dir), "--scene-dir", str(maps_dir), "--out", str(tmp_path / "e")]) == 1
+    assert "exclude each other" in capsys.readouterr().err
