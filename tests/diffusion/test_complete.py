@@ -179,4 +179,5 @@ def test_content_crop_is_a_square_around_the_observations():
     assert crop.top <= 10 and crop.top + crop.size >= 20 and crop.left <= 30 and crop.left + crop.size >= 36
     assert content_crop(obs, 0.25, min_size=32).size == 32
     assert content_crop(np.zeros((4, 4), bool), 0.25) is None
-    assert whole_map_crop((50, 80)) == whole_map_crop((50, 80)) and whole_map_crop((50, 80)).size == 80
+    c = whole_map_crop((50, 80))
+    assert (c.top, c.left, c.size) == (-15, 0, 80)  # centred, padded with unknown rows
