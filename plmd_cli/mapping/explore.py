@@ -28,6 +28,8 @@ class ExploreConfig:
     min_goal_distance_m: float = 1.0
     min_frontier_size: int = 3
     turn_cost_weight: float = 1.0
+    revisit_penalty_cells: float = 20.0  # extra cost (1 m of walking) per earlier goal within revisit_radius_m
+    revisit_radius_m: float = 1.0
     gain_weight: float = 0.0  # cost cells per unknown cell near the frontier; off: no gain measured over 6 houses
     gain_radius_m: float = 1.0
     walking_tolerance: float = 0.5  # x turn_deg: heading error accepted before turning while walking (0.5 = SemExp)
@@ -50,6 +52,7 @@ class FrontierExplorer:
         self.rng = np.random.default_rng(seed)
         self.blocked = np.zeros(mapper.grid.shape, dtype=bool)
         self.retired = np.zeros(mapper.grid.shape, dtype=bool)  # frontier cells not to chase again
+        self.goal_history = np.zeros(mapper.grid.shape, dtype=np.float32)  # goals chosen near each cell
         self.goal: tuple[int, int] | None = None
         self._goal_age = 0
         self._since_plan = 0
@@ -60,6 +63,7 @@ class FrontierExplorer:
     def reset(self) -> None:
         self.blocked[:] = False
         self.retired[:] = False
+        self.goal_history[:] = 0.0
         self.goal = None
         self._goal_age = 0
         self._since_plan = 0
@@ -133,7 +137,22 @@ class FrontierExplorer:
     def _set_goal(self, goal: tuple[int, int] | None) -> None:
         if goal != self.goal:
             self._goal_age = 0
+            if goal is not None:
+                self._stamp(self.goal_history, goal, self.config.revisit_radius_m, 1.0)
         self.goal = goal
+
+    def _stamp(self, grid: np.ndarray, rc: tuple[int, int], radius_m: float, value) -> None:
+        r, c = rc
+        rad = int(round(radius_m / self.mapper.grid.resolution_m))
+        h, w = grid.shape
+        r0, r1, c0, c1 = max(0, r - rad), min(h, r + rad + 1), max(0, c - rad), min(w, c + rad + 1)
+        if r0 < r1 and c0 < c1:
+            yy, xx = np.ogrid[r0 - r : r1 - r, c0 - c : c1 - c]
+            disc = (yy * yy + xx * xx) <= rad * rad
+            if grid.dtype == bool:
+                grid[r0:r1, c0:c1] |= disc
+            else:
+                grid[r0:r1, c0:c1] += value * disc
 
     def _retire_goal(self, radius_m: float) -> None:
         if self.goal is None:
@@ -197,6 +216,9 @@ class FrontierExplorer:
         rel = np.abs((rel + np.pi) % (2 * np.pi) - np.pi)
         turn_cells = rel / math.radians(self.agent.turn_deg) * self.config.planner.step_cells
         cost = d + self.config.turn_cost_weight * turn_cells
+        # FBE's classic failure is ping-pong between two frontiers that never resolve; every goal
+        # already chosen nearby makes a cell dearer, so the agent moves on to new ground.
+        cost = cost + self.config.revisit_penalty_cells * win.crop(self.goal_history)
         if self.config.gain_weight > 0:
             # Information gain: unknown cells in a box around the frontier cell. A doorway into an
             # unseen room beats a sliver of unknown behind a sofa at the same distance.
