@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.crop import View, make_views
+from plmd_cli.data.crop import View, crop_side_cells, make_views
 from plmd_cli.data.store import DatasetWriter, PairImages
 from plmd_cli.labelmap import UNKNOWN, load_palette, observed_mask
 from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
@@ -201,6 +201,9 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
                 "id": pid, "split": split, "scene": ref.name, "episode": episode,
                 "step": t, "aug": a, "angle_deg": round(view.angle_deg, 4), "flip": view.flip,
                 "observed_fraction": round(n_in / max(1, int((tgt != UNKNOWN).sum())), 4),
+                # Crops differ in size, so each pair has its own scale (metric goal hits need it).
+                "metres_per_pixel": round(
+                    crop_side_cells(valid, view, cfg.crop_margin) * scene.grid.resolution_m / cfg.resolution, 6),
             }
             rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
             records.append(rec)

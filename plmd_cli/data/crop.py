@@ -74,13 +74,8 @@ def square_bounds(mask: np.ndarray, margin: int) -> tuple[int, int, int] | None:
     return r0, c0, side
 
 
-def make_views(maps: list[np.ndarray | None], valid: np.ndarray, view: View, resolution: int,
-               margin: int = 2) -> list[np.ndarray | None] | None:
-    """Apply `view` to every map (None passes through), crop around `valid`, resize.
-
-    Rotation happens on a square big enough for any angle (the crop's circumscribed square), so
-    no observed cell is cut off by the rotation. Returns None when nothing is valid.
-    """
+def _view_geometry(valid: np.ndarray, view: View, margin: int):
+    """Where `make_views` cuts: the rotation square (br0, bc0, big) and the final square (sr0, sc0, s)."""
     b = square_bounds(valid, 0)
     if b is None:
         return None
@@ -91,7 +86,27 @@ def make_views(maps: list[np.ndarray | None], valid: np.ndarray, view: View, res
     valid_big = rotate_square(pad_crop(valid.astype(np.int16), br0, bc0, big), view) > 0
     sb = square_bounds(valid_big, margin)
     assert sb is not None
-    sr0, sc0, s = sb
+    return br0, bc0, big, *sb
+
+
+def crop_side_cells(valid: np.ndarray, view: View, margin: int = 2) -> int | None:
+    """Side, in source cells, of the square that `make_views` resizes: the pair's map scale is
+    side * cell size / resolution metres per pixel."""
+    geometry = _view_geometry(valid, view, margin)
+    return None if geometry is None else int(geometry[-1])
+
+
+def make_views(maps: list[np.ndarray | None], valid: np.ndarray, view: View, resolution: int,
+               margin: int = 2) -> list[np.ndarray | None] | None:
+    """Apply `view` to every map (None passes through), crop around `valid`, resize.
+
+    Rotation happens on a square big enough for any angle (the crop's circumscribed square), so
+    no observed cell is cut off by the rotation. Returns None when nothing is valid.
+    """
+    geometry = _view_geometry(valid, view, margin)
+    if geometry is None:
+        return None
+    br0, bc0, big, sr0, sc0, s = geometry
     out: list[np.ndarray | None] = []
     for m in maps:
         if m is None:

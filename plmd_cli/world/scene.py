@@ -328,6 +328,9 @@ class Scene:
         map_obstacle = np.zeros(g.shape, bool)
         in_map = np.where(is_vert, (t_lo <= MAP_MAX_M) & (t_hi >= BODY_MIN_M), (z >= BODY_MIN_M) & (z <= MAP_MAX_M) & (nz > -0.7))
         map_obstacle[r[in_map], c[in_map]] = True
+        # Floor with nothing at body height is passable, whatever hangs above it: a door lintel
+        # must not close the doorway in the true map (a mapper's height band sees it open).
+        map_obstacle &= ~(floor & ~body)
         map_obstacle |= body & floor
         self.floor = floor
         self.obstacle = body
