@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import math
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
@@ -21,9 +20,9 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.crop import View, crop_side_cells, make_views
-from plmd_cli.data.store import DatasetWriter, PairImages
-from plmd_cli.labelmap import UNKNOWN, load_palette, observed_mask
+from plmd_cli.data.pairs import snapshot_pairs
+from plmd_cli.data.store import DatasetWriter
+from plmd_cli.labelmap import load_palette
 from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
 from plmd_cli.mapping.mapper import MapperConfig, SemanticMapper
 
@@ -181,32 +180,13 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
     mapper, snaps, _start = explore_episode(cfg, scene, [cfg.seed, ref.index, episode], steps)
     target = mapper.labels()
     truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
-    valid = observed_mask(target)
     writer.write_episode_map(unit, "final", target)
     writer.write_episode_map(unit, "truth", truth)
+    base = {"split": split, "scene": ref.name, "episode": episode}
     records = []
     for t in sorted(s for s in snaps if s < cfg.steps):
-        inp_full = np.where(observed_mask(snaps[t]), target, UNKNOWN).astype(np.int16)
-        for a in range(cfg.augment):
-            view = View() if a == 0 else View.random(np.random.default_rng([cfg.seed, ref.index, episode, t, a]))
-            views = make_views([inp_full, target, truth], valid, view, cfg.resolution, cfg.crop_margin)
-            if views is None:
-                continue
-            inp, tgt, tru = views
-            n_in = int((inp != UNKNOWN).sum())
-            if n_in < cfg.min_pixels:
-                continue
-            pid = f"{unit}_t{t:04d}_a{a}"
-            rec = {
-                "id": pid, "split": split, "scene": ref.name, "episode": episode,
-                "step": t, "aug": a, "angle_deg": round(view.angle_deg, 4), "flip": view.flip,
-                "observed_fraction": round(n_in / max(1, int((tgt != UNKNOWN).sum())), 4),
-                # Crops differ in size, so each pair has its own scale (metric goal hits need it).
-                "metres_per_pixel": round(
-                    crop_side_cells(valid, view, cfg.crop_margin) * scene.grid.resolution_m / cfg.resolution, 6),
-            }
-            rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
-            records.append(rec)
+        records += snapshot_pairs(writer, unit, t, snaps[t], target, truth, cfg,
+                                  [cfg.seed, ref.index, episode, t], base, scene.grid.resolution_m)
     writer.finish_unit(unit, records)
     nav = getattr(scene, "navigable", None)
     return {"unit": unit, "pairs": len(records),

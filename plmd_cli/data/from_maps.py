@@ -22,9 +22,9 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.crop import View, make_views
-from plmd_cli.data.store import DatasetWriter, PairImages
-from plmd_cli.labelmap import UNKNOWN, load_palette, observed_mask, read_label_map
+from plmd_cli.data.pairs import snapshot_pairs
+from plmd_cli.data.store import DatasetWriter
+from plmd_cli.labelmap import load_palette, read_label_map
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".npy", ".npz"}
 FINAL_STEMS = {"final", "target", "gt", "full"}
@@ -130,30 +130,15 @@ def import_episode(cfg: FromMapsConfig, root: str, ep: Episode, split: str) -> d
         if arr is not None and arr.shape != target.shape:
             raise PlmdError(f"{ep.truth} is {arr.shape[1]}x{arr.shape[0]} but {ep.final} is "
                             f"{target.shape[1]}x{target.shape[0]}; all maps of an episode must share a size.")
-    valid = observed_mask(target)
     records = []
     for step, path in ep.snapshots:
         snap = read(path)
         if snap.shape != target.shape:
             raise PlmdError(f"{path} is {snap.shape[1]}x{snap.shape[0]} but {ep.final} is "
                             f"{target.shape[1]}x{target.shape[0]}; all maps of an episode must share a size.")
-        inp_full = np.where(observed_mask(snap), target, UNKNOWN).astype(np.int16)
-        for a in range(cfg.augment):
-            view = View() if a == 0 else View.random(np.random.default_rng([cfg.seed, ep.index, step, a]))
-            views = make_views([inp_full, target, truth], valid, view, cfg.resolution, cfg.crop_margin)
-            if views is None:
-                continue
-            inp, tgt, tru = views
-            n_in = int((inp != UNKNOWN).sum())
-            if n_in < cfg.min_pixels:
-                continue
-            pid = f"{unit}_t{step:04d}_a{a}"
-            rec = {"id": pid, "split": split, "scene": ep.scene, "episode": ep.episode, "step": step, "aug": a,
-                   "angle_deg": round(view.angle_deg, 4), "flip": view.flip,
-                   "observed_fraction": round(n_in / max(1, int((tgt != UNKNOWN).sum())), 4),
-                   "source": str(path.relative_to(Path(cfg.source)))}
-            rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
-            records.append(rec)
+        base = {"split": split, "scene": ep.scene, "episode": ep.episode,
+                "source": str(path.relative_to(Path(cfg.source)))}
+        records += snapshot_pairs(writer, unit, step, snap, target, truth, cfg, [cfg.seed, ep.index, step], base)
     writer.finish_unit(unit, records)
     return {"unit": unit, "pairs": len(records)}
 

@@ -1,7 +1,6 @@
 """`plmd evaluate` on tiny hand-built datasets: baselines, retrieval, resume, bad inputs."""
 
 import json
-import math
 
 import numpy as np
 import pytest

@@ -1,5 +1,4 @@
 import json
-import numpy as np
 
 from plmd_cli.labelmap import load_palette, read_label_map
 from plmd_cli.world import load_scene
