@@ -66,6 +66,13 @@ class EvaluateConfig:
     retrieval_k: int = 5
     min_cluster_size: int = 10
     examples: int = 4  # pairs drawn in grid.png
+    # What a prediction is scored against: "truth" (the scene's real layout, when the pair has
+    # one), or "target" (the explored map at step F, the paper's s_gt / c_gt).
+    reference: str = "truth"
+
+    def __post_init__(self) -> None:
+        if self.reference not in ("truth", "target"):
+            raise PlmdError(f"--reference must be truth or target, got {self.reference!r}.")
 
     def resolved_variants(self) -> tuple[str, ...]:
         if not self.variants:
@@ -237,7 +244,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
     """Predict with every variant and score each prediction; writes example PNGs when asked."""
     t0 = time.perf_counter()
     inp = ds.read(pair, "input")
-    kind = "truth" if ds.has(pair, "truth") else "target"
+    kind = "truth" if cfg.reference == "truth" and ds.has(pair, "truth") else "target"
     ref = ds.read(pair, kind)
     ref_rgb = labels_to_rgb(ref, ds.palette)
     region = (inp == UNKNOWN) & (ref != UNKNOWN)

@@ -69,6 +69,15 @@ def test_scores_against_the_target_without_truth(tmp_path):
     assert rec["region_cells"] <= 32 * 28
 
 
+def test_reference_target_scores_against_the_explored_map_even_when_truth_exists(toy, tmp_path):
+    by_truth = evaluate(EvaluateConfig(data=str(toy), variants=("free",)), tmp_path / "truth")
+    by_target = evaluate(EvaluateConfig(data=str(toy), variants=("free",), reference="target"), tmp_path / "target")
+    assert by_truth["dataset"]["references"]["truth"] > 0
+    assert by_target["dataset"]["references"] == {"truth": 0, "target": len(by_target["records"])}
+    # The toy targets miss their last columns, so fewer cells are scored against them.
+    assert sum(r["region_cells"] for r in by_target["records"]) < sum(r["region_cells"] for r in by_truth["records"])
+
+
 def test_retrieval_finds_an_exact_match_on_the_observed_cells():
     rng = np.random.default_rng(0)
     targets = rng.integers(1, 5, size=(6, 16, 16)).astype(np.int16)

@@ -41,6 +41,7 @@ def register(app: typer.Typer) -> None:
             Optional[float], typer.Option("--metres-per-pixel", help="Map scale for the 1 m goal hit (default: from dataset.json).")
         ] = None,
         retrieval_pool: Annotated[int, typer.Option("--retrieval-pool", min=1, help="Max TRAIN targets searched by nn baselines.")] = 1000,
+        reference: Annotated[str, typer.Option("--reference", help="Score against 'truth' (the scene's true layout, when recorded) or 'target' (the explored map at step F, the paper's ground truth).")] = "truth",
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -65,6 +66,7 @@ def register(app: typer.Typer) -> None:
             seed=seed,
             metres_per_pixel=metres_per_pixel,
             retrieval_pool=retrieval_pool,
+            reference=reference,
             examples=examples,
         )
         cfg.resolved_variants()  # reject bad --variants before touching the data
