@@ -68,6 +68,13 @@ def _to_chw(rgb: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(rgb.transpose(2, 0, 1))).float() / 255.0
 
 
+# What the network learns to produce for the unknown cells: "target" is the paper's s_gt / c_gt,
+# the explored map at step F; "truth" is the scene's true layout (collected datasets record it),
+# with the observed cells kept as observed, so the model learns to complete towards the real
+# house instead of towards what FBE happened to see by step F.
+SUPERVISIONS = ("target", "truth")
+
+
 class LabelMapPairs(Dataset):
     """Pairs of one split ('train', 'val' or None for all) of a dataset folder."""
 
@@ -78,7 +85,11 @@ class LabelMapPairs(Dataset):
         palette: str | Palette | None = None,
         resolution: int | None = None,
         cache: bool = True,
+        supervision: str = "target",
     ):
+        if supervision not in SUPERVISIONS:
+            raise PlmdError(f"supervision must be one of {', '.join(SUPERVISIONS)}, got {supervision!r}.")
+        self.supervision = supervision
         self.root = Path(root)
         self.info = read_dataset_info(self.root, palette)
         self.palette = load_palette(self.info["palette"])
@@ -100,8 +111,12 @@ class LabelMapPairs(Dataset):
             return self._cache[i]
         rec = self.records[i]
         try:
-            target = read_label_map(self.root / rec["target"], self.palette)
             inp = read_label_map(self.root / rec["input"], self.palette)
+            if self.supervision == "truth":
+                truth = read_label_map(self.root / rec["truth"], self.palette)
+                target = np.where(inp != UNKNOWN, inp, truth).astype(np.int16) if truth.shape == inp.shape else truth
+            else:
+                target = read_label_map(self.root / rec["target"], self.palette)
         except KeyError as e:
             raise PlmdError(f"{self.root}/manifest.jsonl: pair {rec.get('id')} lacks the field {e}.") from None
         if target.shape != inp.shape:

@@ -70,6 +70,7 @@ class TrainConfig:
     ema_decay: float = 0.999
     grad_clip: float = 1.0
     guide_state: str = "model"
+    supervision: str = "target"  # "target" (paper: the map at step F) | "truth" (see torch_dataset)
     loss_weight: str = "x0"  # "x0" | "uniform" (see loss_weights)
     augment: bool = True
     amp: bool = True  # CUDA only; ignored on CPU
@@ -313,9 +314,9 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
     if cfg.loss_weight not in ("x0", "uniform"):
         raise PlmdError("loss_weight must be 'x0' or 'uniform'.")
     torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
-    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None)
+    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None, supervision=cfg.supervision)
     try:
-        val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution)
+        val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution, supervision=cfg.supervision)
     except PlmdError:
         val = None  # a dataset without a val split still trains; validation is skipped
     model = PlmdModel(cfg.model_config(ds.resolution), ds.palette)

@@ -117,3 +117,22 @@ def test_cli_train_config_file_with_flag_override(tiny_dataset, tmp_path, capsys
     toml.write_text('stepz = 3\n')
     code, cap = _run(["train", "--config", str(toml)], capsys)
     assert code == 1 and "stepz" in cap.err
+
+
+def test_truth_supervision_keeps_observed_cells_and_takes_the_true_layout_elsewhere(tmp_path):
+    from tests.report.toydata import write_toy_dataset
+
+    root = write_toy_dataset(tmp_path / "d", scenes_train=1, scenes_val=1)
+    by_target = LabelMapPairs(root, split=None)
+    by_truth = LabelMapPairs(root, split=None, supervision="truth")
+    differs = False
+    for i in range(len(by_truth)):
+        goal, inp = by_truth.labels(i)
+        truth = read_label_map(root / by_truth.records[i]["truth"], PAL)
+        seen = inp != UNKNOWN
+        np.testing.assert_array_equal(goal[seen], inp[seen])
+        np.testing.assert_array_equal(goal[~seen], truth[~seen])
+        differs |= not np.array_equal(goal, by_target.labels(i)[0])
+    assert differs  # the toy targets miss columns that the truth has
+    with pytest.raises(PlmdError, match="supervision"):
+        LabelMapPairs(root, supervision="oracle")

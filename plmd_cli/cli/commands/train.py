@@ -71,6 +71,7 @@ def register(app: typer.Typer) -> None:
         lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-4,
         ema_decay: Annotated[float, typer.Option("--ema-decay", help="EMA decay of the saved weights.")] = 0.999,
         guide_state: Annotated[str, typer.Option("--guide-state", help="How stage 2 gets c_{tau-1}: model | marginal.")] = "model",
+        supervision: Annotated[str, typer.Option(help="What unknown cells learn to become: target (the map at step F, as the paper) | truth (the scene's true layout, where the dataset has it).")] = "target",
         device: Annotated[str, typer.Option(help="auto | cpu | cuda | cuda:N.")] = "auto",
         ckpt_every: Annotated[int, typer.Option("--ckpt-every", help="Checkpoint every N steps.")] = 500,
         val_every: Annotated[int, typer.Option("--val-every", help="Validate every N steps.")] = 500,
@@ -87,7 +88,7 @@ def register(app: typer.Typer) -> None:
             data=data, out=out, variant=variant, stage=stage, steps=steps, batch_size=batch_size,
             resolution=resolution, arch=arch, fusion=fusion, T=T, schedule=schedule, prediction=prediction,
             loss_weight=loss_weight, lr=lr, ema_decay=ema_decay,
-            guide_state=guide_state, device=device, ckpt_every=ckpt_every, val_every=val_every,
+            guide_state=guide_state, supervision=supervision, device=device, ckpt_every=ckpt_every, val_every=val_every,
             val_steps=val_steps, augment=not no_augment, resume=resume, seed=seed,
         )
         if config is not None:
