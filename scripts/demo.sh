@@ -1,26 +1,37 @@
 #!/usr/bin/env bash
-# The main job on the embedded default, end to end. `make demo` runs this inside .venv.
+# The main job on the embedded default, end to end (`make demo` runs this inside .venv):
+# houses -> exploration dataset -> completion with the shipped model -> goal localization ->
+# evaluation against baselines. About 2-4 minutes on 2 CPU cores.
 set -euo pipefail
 OUT=${PLMD_DEMO_OUT:-runs/demo}
+CKPT=${PLMD_CHECKPOINT:-checkpoints/plmd-small-h60}
 mkdir -p "$OUT"
-echo "== palettes" >&2
+step() { printf '\n== %s\n' "$*" >&2; }
+
+step "palettes"
+plmd palette show plmd --out "$OUT/legend.png" --json >/dev/null
 plmd palette list
-plmd palette show plmd --out "$OUT/legend_plmd.png" >/dev/null
-echo "== label map conversions (tensor -> PNG -> SemExp palette -> tensor)" >&2
-python - "$OUT" <<'PY'
-import sys
-import numpy as np
-from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, labels_to_tensor, load_palette, write_map_tensor
-out = sys.argv[1]
-p = load_palette("plmd")
-labels = np.full((64, 96), FREE, np.int16)
-labels[[0, -1], :] = OBSTACLE; labels[:, [0, -1, 48]] = OBSTACLE; labels[20:30, 48] = FREE
-labels[10:18, 10:22] = CATEGORY_BASE + p.category_index("bed")
-labels[40:46, 60:80] = CATEGORY_BASE + p.category_index("couch")
-labels[:, 70:] = UNKNOWN
-write_map_tensor(f"{out}/example_map.npz", labels_to_tensor(labels, p.n))
-PY
-plmd maps convert "$OUT/example_map.npz" "$OUT/example_map.png"
-plmd maps convert "$OUT/example_map.png" "$OUT/example_map_semexp.png" --to-palette semexp
-plmd maps info "$OUT/example_map_semexp.png" --palette semexp
-echo "demo outputs in $OUT" >&2
+
+step "1. procedural houses (seeds the shipped model never saw) and their true top-down maps"
+plmd scenes generate --count 3 --seed 1000 --out "$OUT/houses"
+plmd scenes show "$OUT/houses/house-001000.json" --out "$OUT/house-001000.png" --rooms
+
+step "2. frontier exploration + semantic mapping -> label-map pairs"
+plmd collect --scene-dir "$OUT/houses" --out "$OUT/data" --steps 300 --every 50 --workers 2 --val-fraction 0.34
+
+step "3. complete a partial map from the held-out house with the shipped checkpoint"
+INPUT=$(python -c "
+import json, sys
+recs = [json.loads(l) for l in open('$OUT/data/manifest.jsonl')]
+val = [r for r in recs if r['split'] == 'val'] or recs
+print('$OUT/data/' + sorted(val, key=lambda r: r['step'])[len(val) // 2]['input'])")
+cp "$INPUT" "$OUT/partial.png"
+plmd complete "$OUT/partial.png" --out "$OUT/completed.png" --checkpoint "$CKPT" --steps 50 --vector "$OUT/completed_LP.npz"
+
+step "4. where is a bed? (HDBSCAN clusters on the completed map)"
+plmd localize "$OUT/completed.png" --goal bed --overlay "$OUT/goal_overlay.png"
+
+step "5. map quality on the held-out house against the baselines"
+plmd evaluate --data "$OUT/data" --checkpoint "$CKPT" --split val --limit 6 --steps 25 --out "$OUT/eval"
+
+echo "demo outputs in $OUT: house-001000.png, partial.png, completed.png, goal_overlay.png, eval/grid.png" >&2
