@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.pairs import snapshot_pairs
+from plmd_cli.data.pairs import snapshot_pairs, split_by_scene
 from plmd_cli.data.store import DatasetWriter
 from plmd_cli.labelmap import load_palette
 from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
@@ -118,14 +118,8 @@ def check_scenes(refs: list[SceneRef]) -> None:
 
 
 def split_scenes(refs: list[SceneRef], seed: int, val_fraction: float) -> dict[int, str]:
-    """8:2 by scene (a seeded shuffle); at least one val scene when there are two or more."""
-    n = len(refs)
-    n_val = int(round(n * val_fraction))
-    if n >= 2 and val_fraction > 0:
-        n_val = min(max(1, n_val), n - 1)
-    order = np.random.default_rng([seed, 0x5EED]).permutation(n)
-    val = {int(i) for i in order[:n_val]}
-    return {r.index: ("val" if r.index in val else "train") for r in refs}
+    """{scene index: split}; see split_by_scene."""
+    return split_by_scene([r.index for r in refs], seed, val_fraction)
 
 
 # ---- one unit --------------------------------------------------------------------------------

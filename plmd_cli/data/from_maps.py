@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.pairs import snapshot_pairs
+from plmd_cli.data.pairs import snapshot_pairs, split_by_scene
 from plmd_cli.data.store import DatasetWriter
 from plmd_cli.labelmap import load_palette, read_label_map
 
@@ -106,16 +106,6 @@ def find_episodes(root: Path) -> list[Episode]:
     return episodes
 
 
-def _split(scenes: list[str], seed: int, val_fraction: float) -> dict[str, str]:
-    n = len(scenes)
-    n_val = int(round(n * val_fraction))
-    if n >= 2 and val_fraction > 0:
-        n_val = min(max(1, n_val), n - 1)
-    order = np.random.default_rng([seed, 0x5EED]).permutation(n)
-    val = {scenes[int(i)] for i in order[:n_val]}
-    return {s: ("val" if s in val else "train") for s in scenes}
-
-
 def import_episode(cfg: FromMapsConfig, root: str, ep: Episode, split: str) -> dict:
     palette = load_palette(cfg.palette)
     writer = DatasetWriter(root, cfg.to_dict(), palette)
@@ -153,7 +143,7 @@ def import_maps(cfg: FromMapsConfig, out, progress: Callable | None = None) -> d
     palette = load_palette(cfg.palette)
     episodes = find_episodes(Path(cfg.source))
     scenes = sorted({e.scene for e in episodes})
-    split = _split(scenes, cfg.seed, cfg.val_fraction)
+    split = split_by_scene(scenes, cfg.seed, cfg.val_fraction)
     writer = DatasetWriter(out, cfg.to_dict(), palette)
     complete = writer.open()
     units = [f"m{e.index:04d}" for e in episodes]

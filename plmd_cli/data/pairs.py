@@ -39,3 +39,15 @@ def snapshot_pairs(writer, unit: str, step: int, snapshot: np.ndarray, target: n
         rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
         records.append(rec)
     return records
+
+
+def split_by_scene(scenes: list, seed: int, val_fraction: float) -> dict:
+    """8:2 (val_fraction) by scene with a seeded shuffle; at least one val and one train scene
+    when there are two or more. Keys are whatever identifies a scene (index or name)."""
+    n = len(scenes)
+    n_val = int(round(n * val_fraction))
+    if n >= 2 and val_fraction > 0:
+        n_val = min(max(1, n_val), n - 1)
+    order = np.random.default_rng([seed, 0x5EED]).permutation(n)
+    val = {scenes[int(i)] for i in order[:n_val]}
+    return {s: ("val" if s in val else "train") for s in scenes}

@@ -162,6 +162,19 @@ def check_palette(cfg: dict, path: Path, palette: str | Palette | None = None) -
     return pal
 
 
+def resolve_device(name: str) -> torch.device:
+    """'auto' | 'cpu' | 'cuda' | 'cuda:N' -> torch.device; PlmdError if unusable here."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        dev = torch.device(name)
+    except RuntimeError:
+        raise PlmdError(f"device {name!r} is not a torch device; use cpu, cuda, cuda:0 or auto.") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise PlmdError(f"device {name} was asked for but CUDA is not available; use cpu.")
+    return dev
+
+
 def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu", palette=None) -> tuple[PlmdModel, dict]:
     """(model with the EMA weights, in eval mode, config dict); every problem is a PlmdError."""
     path = Path(path)

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.checkpoint import load_checkpoint, resolve_device
 from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.sample import SAMPLERS, sample_chains
 from plmd_cli.labelmap import (
@@ -117,12 +117,7 @@ class Completer:
 
     @classmethod
     def load(cls, checkpoint_dir: str | os.PathLike, device: str = "cpu", **kwargs) -> "Completer":
-        try:
-            dev = torch.device(device)
-        except RuntimeError:
-            raise PlmdError(f"device {device!r} is not a torch device; use cpu or cuda.") from None
-        if dev.type == "cuda" and not torch.cuda.is_available():
-            raise PlmdError(f"device {device} was asked for but CUDA is not available; use cpu.")
+        dev = resolve_device(device)
         model, cfg = load_checkpoint(checkpoint_dir, dev)
         return cls(model, cfg, dev, **kwargs)
 

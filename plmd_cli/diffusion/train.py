@@ -40,6 +40,7 @@ from plmd_cli.diffusion.checkpoint import (
     load_model_state,
     load_train_state,
     read_checkpoint_config,
+    resolve_device,
     save_checkpoint,
 )
 from plmd_cli.diffusion.model import ModelConfig, PlmdModel
@@ -103,22 +104,10 @@ class Dist:
         return self.rank == 0
 
 
-def _resolve_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        dev = torch.device(name)
-    except RuntimeError:
-        raise PlmdError(f"--device {name!r} is not a torch device; use cpu, cuda, cuda:0 or auto.") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise PlmdError(f"--device {name} was asked for but CUDA is not available; use --device cpu.")
-    return dev
-
-
 def setup_dist(device: str) -> Dist:
     """Detect torchrun's environment; gloo on CPU, nccl on GPU."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
-    dev = _resolve_device(device)
+    dev = resolve_device(device)
     if world <= 1:
         return Dist(0, 1, dev)
     import torch.distributed as dist
