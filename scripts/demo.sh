@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the embedded default, end to end (`make demo` runs this inside .venv):
 # houses -> exploration dataset -> completion with the shipped model -> goal localization ->
-# evaluation against baselines. About 2-4 minutes on 2 CPU cores.
+# evaluation against baselines. About 30 s on 2 CPU cores (measured 32 s).
 set -euo pipefail
 OUT=${PLMD_DEMO_OUT:-runs/demo}
 CKPT=${PLMD_CHECKPOINT:-checkpoints/plmd-small-h60}
