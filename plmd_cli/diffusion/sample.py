@@ -1,9 +1,10 @@
 """The reverse chains, written out: obstacle (guide) step, then semantic (main) step, in lockstep.
 
-With steps == T the chains take IR-SDE's Euler-Maruyama steps (`sde`) or probability-flow ODE
-steps (`ode`). With fewer steps they jump along a strided grid t -> s using the x0 implied by the
-predicted noise: `sde` samples the exact bridge p(x_s | x_t, x0_hat), `ode` takes the
-deterministic DDIM-style jump. The main network at time t sees the guide state at the next grid
+Every step t -> s (s = t-1 with steps == T, a strided grid with fewer) goes through the x0
+implied by the predicted noise: `sde` samples the exact bridge p(x_s | x_t, x0_hat), which at
+s = t-1 is the optimal reverse state the networks are trained to reproduce plus its posterior
+noise; `ode` takes the deterministic DDIM-style jump. (IR-SDE's Euler-Maruyama step is not used:
+it disagrees with the training objective, see diffusion/train.py.) The main network at time t sees the guide state at the next grid
 time s (t-1 without striding), which is what it was trained on.
 """
 
@@ -39,11 +40,6 @@ def _randn(like: torch.Tensor, generator) -> torch.Tensor:
 
 def _step(sde, net, x, mu, t, s, sampler, guide, generator):
     noise_pred = net(x, mu, t, guide) if guide is not None else net(x, mu, t)
-    if t - s == 1:
-        score = sde.score_from_noise(noise_pred, t)
-        if sampler == "ode":
-            return sde.reverse_ode_step(x, score, t, mu)
-        return sde.reverse_sde_step(x, score, t, mu, _randn(x, generator) if s > 0 else None)
     z = _randn(x, generator) if sampler == "sde" and s > 0 else None
     return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0))  # images live in [0, 1]
 

@@ -1,8 +1,19 @@
 """Two-stage training (paper 3.2): the guide (obstacle) network first, then, with it frozen, the
 main (semantic) network conditioned on the guide chain's state at tau-1.
 
-Loss (IR-SDE's maximum-likelihood objective): L1 between the noise-free reverse-SDE step taken
-with the predicted noise and the optimal reverse state x*_{t-1}.
+Loss: IR-SDE's maximum-likelihood objective, the distance between the network's reverse step and
+the optimal reverse state x*_{t-1}, with two departures, both measured on runs/data-h60 (obstacle
+net, unknown cells, 128 px; numbers in the MODEL_CARD):
+- The network's reverse step is the optimal reverse state at its own x0 estimate,
+  x*_{t-1}(x_t, x0_hat) - the exact Gaussian-posterior step the sampler takes. IR-SDE takes an
+  Euler-Maruyama step with the predicted score instead; that step misses x*_{t-1} even at the true
+  x0, by a noise-dependent residual worth 0.47 x0 units at t = T, more than the free/unknown
+  contrast the network has to learn there.
+- Squared error (`loss="l2"`, default) instead of IR-SDE's L1. L1 makes x0_hat the per-pixel
+  median of p(x0 | x_t); at large t an unseen cell is more often outside the house (white) than
+  any single other class, so the median is white, every chain starts towards white and never
+  leaves it (trained at t = T only, L1 drove x0_hat to 0.999 white while the mean is 0.80). The
+  reverse SDE needs the posterior *mean*, which is what L2 estimates (0.87 after 300 steps).
 
 The guide state c_{tau-1} the main network sees during training (`guide_state`):
 - `model` (default): draw c_tau from the obstacle SDE's marginal around the true c, then take one
@@ -72,7 +83,8 @@ class TrainConfig:
     grad_clip: float = 1.0
     guide_state: str = "model"
     supervision: str = "target"  # "target" (paper: the map at step F) | "truth" (see torch_dataset)
-    loss_weight: str = "x0"  # "x0" | "uniform" (see loss_weights)
+    loss_weight: str = "x0"  # "x0" | "uniform" (see ml_loss)
+    loss: str = "l2"  # "l2" | "l1" (IR-SDE's; see the module docstring)
     augment: bool = True
     amp: bool = True  # CUDA only; ignored on CPU
     device: str = "auto"
@@ -179,31 +191,30 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
 # ---- losses -----------------------------------------------------------------------------------
 
 
-def loss_weights(sde, t: torch.Tensor, kind: str) -> torch.Tensor:
-    """Per-t weights alpha_t of the objective (paper eq. 3).
-
-    "x0": 1 / (the weight x0 has in x*_{t-1}), i.e. C (1 - A^2) / (1 - B^2) inverted. A unit error
-    in the x0 estimate moves the reverse step by that coefficient, which is ~1 at t = 1 but ~1e-3
-    at t = T; without reweighting the late (noisiest) steps, where the layout of unseen rooms is
-    decided, get almost no gradient. With it the loss reads as a mean absolute x0 error at every t.
-    "uniform": alpha_t = 1, IR-SDE's choice.
-    """
-    if kind == "uniform":
-        return torch.ones(t.shape, dtype=torch.float64)
+def x0_coefficient(sde, t: torch.Tensor) -> torch.Tensor:
+    """The weight x0 has in x*_{t-1} = a x_t + b x0 + c mu: b is ~1 at t = 1 and ~1e-3 at t = T."""
     ones = torch.ones((t.shape[0], 1), dtype=torch.float64)
     zeros = torch.zeros_like(ones)
-    coef = sde.optimal_reverse_state(zeros, ones, zeros, t.cpu())[:, 0]  # x0 coefficient at mu = xt = 0
-    return 1.0 / coef
+    return sde.optimal_reverse_state(zeros, ones, zeros, t.cpu())[:, 0]
 
 
-def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0") -> torch.Tensor:
-    """Weighted L1 between the noise-free reverse step with the predicted noise and x*_{t-1}."""
+def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0", norm: str = "l2") -> torch.Tensor:
+    """Weighted distance between the reverse step at the predicted x0 and x*_{t-1} (module docstring).
+
+    Both steps are x*_{t-1}, which is linear in x0, so their difference is b_t (x0_hat - x0) and is
+    computed in that form (the difference of two near-equal states loses float32 digits at large t).
+    Per-t weights (paper eq. 3): "x0" divides b_t out, so every t counts as a mean x0 error -
+    otherwise the late, noisiest steps, where the layout of unseen rooms is decided, get almost no
+    gradient; "uniform" keeps b_t, IR-SDE's choice.
+    """
     xt = sde.sample_xt(x0, mu, t, noise)
     pred = net(xt, mu, t, guide) if guide is not None else net(xt, mu, t)
-    score = sde.score_from_noise(pred.float(), t)
-    x_prev = sde.reverse_sde_step(xt, score, t, mu)
-    err = (x_prev - sde.optimal_reverse_state(xt, x0, mu, t)).abs().flatten(1).mean(1)
-    return (err * loss_weights(sde, t, weighting).to(err.device, err.dtype)).mean()
+    x0_hat = sde.x0_from_noise(xt, pred.float(), mu, t)
+    power = 2 if norm == "l2" else 1
+    err = (x0_hat - x0).abs().pow(power).flatten(1).mean(1)
+    if weighting == "uniform":
+        err = err * x0_coefficient(sde, t).pow(power).to(err.device, err.dtype)
+    return err.mean()
 
 
 @torch.no_grad()
@@ -214,21 +225,19 @@ def guide_state_for_training(model: PlmdModel, batch: Batch, mode: str) -> torch
     if mode == "marginal":
         return sde.sample_xt(c0, mu_c, batch.t - 1, batch.noise_guide)
     ct = sde.sample_xt(c0, mu_c, batch.t, batch.noise_guide)
-    score = sde.score_from_noise(model.guide_net(ct, mu_c, batch.t).float(), batch.t)
-    # No noise on the last step (t = 1), as in sampling.
-    z = batch.z_guide * (batch.t > 1).view(-1, 1, 1, 1).to(batch.z_guide.dtype)
-    return sde.reverse_sde_step(ct, score, batch.t, mu_c, z)
+    noise_pred = model.guide_net(ct, mu_c, batch.t).float()
+    # The sampler's own step (bridge_std is 0 at t = 1, so the last step adds no noise).
+    return sde.strided_step(ct, noise_pred, batch.t, batch.t - 1, mu_c, batch.z_guide, clip=(0.0, 1.0))
 
 
-def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, guide_state: str,
-               weighting: str = "x0") -> torch.Tensor:
+def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, cfg: "TrainConfig") -> torch.Tensor:
     sde, codec = model.sde, model.codec
     if stage == "obstacle":
         return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide,
-                       weighting=weighting)
-    guide = guide_state_for_training(model, batch, guide_state) if model.has_guide else None
+                       weighting=cfg.loss_weight, norm=cfg.loss)
+    guide = guide_state_for_training(model, batch, cfg.guide_state) if model.has_guide else None
     return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide,
-                   weighting)
+                   cfg.loss_weight, cfg.loss)
 
 
 # ---- validation -------------------------------------------------------------------------------
@@ -256,7 +265,7 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
     batch = Batch(target, inp, t, torch.randn((n, cm, R, R), generator=g).to(device),
                   torch.randn((n, cg, R, R), generator=g).to(device), torch.randn((n, cg, R, R), generator=g).to(device))
     net = model.guide_net if stage == "obstacle" else model.main_net
-    loss = float(stage_loss(model, net, stage, batch, cfg.guide_state, cfg.loss_weight))
+    loss = float(stage_loss(model, net, stage, batch, cfg))
     unknown = (inp == UNKNOWN)[:, None]
     gen = torch.Generator().manual_seed(cfg.seed)
     if stage == "obstacle":
@@ -302,6 +311,8 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
         raise PlmdError("guide_state must be 'model' or 'marginal'.")
     if cfg.loss_weight not in ("x0", "uniform"):
         raise PlmdError("loss_weight must be 'x0' or 'uniform'.")
+    if cfg.loss not in ("l2", "l1"):
+        raise PlmdError("loss must be 'l2' or 'l1'.")
     torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
     ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None, supervision=cfg.supervision)
     try:
@@ -429,7 +440,7 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
     for step in range(step0, cfg.steps):
         batch = draw_batch(ds, model, cfg, stage, step, dist)
         with torch.autocast(dist.device.type, dtype=amp_dtype, enabled=use_amp):
-            loss = stage_loss(model, train_net, stage, batch, cfg.guide_state, cfg.loss_weight)
+            loss = stage_loss(model, train_net, stage, batch, cfg)
         opt.zero_grad(set_to_none=True)
         scaler.scale(loss).backward()
         scaler.unscale_(opt)

@@ -15,7 +15,8 @@ from plmd_cli.data.synthetic import SyntheticConfig, write_dataset
 from plmd_cli.data.torch_dataset import LabelMapPairs
 from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.complete import Completer
-from plmd_cli.diffusion.train import TrainConfig, train
+from plmd_cli.diffusion.sde import MeanRevertingSDE
+from plmd_cli.diffusion.train import TrainConfig, ml_loss, train
 from plmd_cli.labelmap import UNKNOWN, labels_to_rgb
 
 torch.set_num_threads(1)
@@ -32,6 +33,27 @@ def _unknown_psnr(pred, inp, target, palette):
     a = labels_to_rgb(pred, palette)[m].astype(float) / 255
     b = labels_to_rgb(target, palette)[m].astype(float) / 255
     return 10 * np.log10(1 / max(((a - b) ** 2).mean(), 1e-10))
+
+
+@pytest.mark.parametrize("norm", ["l2", "l1"])
+@pytest.mark.parametrize("t", [1, 50, 100])
+def test_objective_is_zero_for_the_true_noise_and_reads_as_an_x0_error(norm, t):
+    """The reverse step the loss compares is the sampler's posterior step, so the exact noise costs
+    nothing at any t (IR-SDE's Euler step missed x*_{t-1} by 0.47 x0 units at t = T), and with the
+    x0 weighting a constant x0 error e costs e (l1) or e^2 (l2) at every t."""
+    sde = MeanRevertingSDE(T=100)
+    g = torch.Generator().manual_seed(0)
+    x0 = torch.rand((2, 3, 8, 8), generator=g)
+    mu = torch.ones_like(x0)
+    noise = torch.randn(x0.shape, generator=g)
+    tt = torch.full((2,), t)
+
+    def denoiser(shift):
+        return lambda xt, mu_, t_: sde.noise_from_state(xt, x0 + shift, mu_, t_)
+
+    assert ml_loss(sde, denoiser(0.0), x0, mu, tt, noise, norm=norm).item() < 1e-4  # float32 round trip
+    expected = 0.1 if norm == "l1" else 0.01
+    assert ml_loss(sde, denoiser(0.1), x0, mu, tt, noise, norm=norm).item() == pytest.approx(expected, rel=1e-3)
 
 
 def test_tiny_plmd_overfits_one_map(tmp_path):

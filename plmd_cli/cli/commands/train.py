@@ -68,6 +68,7 @@ def register(app: typer.Typer) -> None:
         schedule: Annotated[str, typer.Option(help="Theta schedule: cosine | linear | constant.")] = "cosine",
         prediction: Annotated[str, typer.Option(help="UNet output: x0 (preconditioned, default) | noise (raw IR-SDE).")] = "x0",
         loss_weight: Annotated[str, typer.Option("--loss-weight", help="Per-t loss weights: x0 (default) | uniform (IR-SDE).")] = "x0",
+        loss: Annotated[str, typer.Option("--loss", help="Distance of the loss: l2 (default, the posterior mean) | l1 (IR-SDE).")] = "l2",
         lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-4,
         ema_decay: Annotated[float, typer.Option("--ema-decay", help="EMA decay of the saved weights.")] = 0.999,
         guide_state: Annotated[str, typer.Option("--guide-state", help="How stage 2 gets c_{tau-1}: model | marginal.")] = "model",
@@ -87,7 +88,7 @@ def register(app: typer.Typer) -> None:
         settings = dict(
             data=data, out=out, variant=variant, stage=stage, steps=steps, batch_size=batch_size,
             resolution=resolution, arch=arch, fusion=fusion, T=T, schedule=schedule, prediction=prediction,
-            loss_weight=loss_weight, lr=lr, ema_decay=ema_decay,
+            loss_weight=loss_weight, loss=loss, lr=lr, ema_decay=ema_decay,
             guide_state=guide_state, supervision=supervision, device=device, ckpt_every=ckpt_every, val_every=val_every,
             val_steps=val_steps, augment=not no_augment, resume=resume, seed=seed,
         )
