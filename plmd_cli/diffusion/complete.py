@@ -100,6 +100,12 @@ def _paste(labels: np.ndarray, window: np.ndarray, crop: Crop) -> np.ndarray:
     return out
 
 
+def majority_vote(draws: np.ndarray, n_labels: int) -> np.ndarray:
+    """(B, K, H, W) label grids -> (B, H, W): each cell's most frequent label; ties go to the lower label."""
+    counts = np.stack([(draws == label).sum(1) for label in range(n_labels)], axis=1)
+    return counts.argmax(1).astype(np.int16)
+
+
 class Completer:
     """A loaded PLMD model that completes label maps in memory."""
 
@@ -139,13 +145,17 @@ class Completer:
 
     # ---- the core: many label grids at once ---------------------------------------------------
     def complete_many(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
-                      seed: int = 0, on_batch=None, crop: str | None = None) -> list[np.ndarray]:
+                      seed: int = 0, on_batch=None, crop: str | None = None, samples: int = 1) -> list[np.ndarray]:
         """Complete several label grids (any sizes); chunks of `batch_size` share one chain run.
 
         The same (map, seed) gives the same result whatever else is in the batch: each map's noise
         comes from its own generator seeded with (seed, position in `maps`). `on_batch(n)` is
-        called after each chunk of n maps (progress bars).
+        called after each chunk of n maps (progress bars). `samples` > 1 draws that many
+        completions per map and keeps each cell's most frequent label (a consensus map: one
+        sample is one plausible layout, the vote keeps what the samples agree on).
         """
+        if int(samples) < 1:
+            raise PlmdError(f"samples must be at least 1, got {samples}.")
         if sampler not in SAMPLERS:
             raise PlmdError(f"sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}.")
         if steps is not None and not 1 <= int(steps) <= self.T:
@@ -172,13 +182,21 @@ class Completer:
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
             small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
-            pred = self._complete_model_res(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk])
+            pred = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk], int(samples))
             for (i, labels, crop), p in zip(chunk, pred):
                 back = resize_nearest(p, crop.size, crop.size).astype(np.int16)
                 results[i] = _paste(labels, back, crop)
             if on_batch is not None:
                 on_batch(len(chunk))
         return results  # type: ignore[return-value]
+
+    def _complete_voted(self, small: np.ndarray, steps, sampler, seeds: list[int], samples: int) -> np.ndarray:
+        """`samples` completions per map (sample k of map i seeded with (seeds[i], k)), then a per-cell vote."""
+        if samples == 1:
+            return self._complete_model_res(small, steps, sampler, seeds)
+        many = self._complete_model_res(np.repeat(small, samples, axis=0), steps, sampler,
+                                        [s * 1_009 + k for s in seeds for k in range(samples)])
+        return majority_vote(many.reshape(len(small), samples, *small.shape[1:]), CATEGORY_BASE + self.palette.n)
 
     def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int]) -> np.ndarray:
         """(B, R, R) label grids at model resolution -> completed grids, observed cells kept."""
@@ -210,17 +228,17 @@ class Completer:
 
     # ---- conveniences ---------------------------------------------------------------------------
     def complete_labels(self, labels: np.ndarray, steps: int | None = None, sampler: str = "sde",
-                        seed: int = 0, crop: str | None = None) -> np.ndarray:
-        return self.complete_many([labels], steps, sampler, seed, crop=crop)[0]
+                        seed: int = 0, crop: str | None = None, samples: int = 1) -> np.ndarray:
+        return self.complete_many([labels], steps, sampler, seed, crop=crop, samples=samples)[0]
 
     def complete_rgb(self, rgb: np.ndarray, steps: int | None = None, sampler: str = "sde", seed: int = 0,
-                     crop: str | None = None) -> np.ndarray:
+                     crop: str | None = None, samples: int = 1) -> np.ndarray:
         """Visual label map (H, W, 3) uint8 in the checkpoint's palette -> completed visual map."""
         labels = rgb_to_labels(rgb, self.palette)
-        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed, crop), self.palette)
+        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed, crop, samples), self.palette)
 
     def complete_tensor(self, map_tensor: np.ndarray, steps: int | None = None, sampler: str = "sde",
-                        seed: int = 0, crop: str | None = None) -> np.ndarray:
+                        seed: int = 0, crop: str | None = None, samples: int = 1) -> np.ndarray:
         """(n+4, H, W) map tensor -> L^P = [S^P (n), C^P (2: obstacle, free/explored)] float32."""
         arr = np.asarray(map_tensor)
         if hasattr(map_tensor, "detach"):
@@ -232,9 +250,11 @@ class Completer:
                 f"({n} categories + 4), got {tuple(arr.shape)}."
             )
         labels = tensor_to_labels(arr)
-        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed, crop), n)[: n + 2]
+        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed, crop, samples), n)[: n + 2]
 
-    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0, crop=None) -> list[np.ndarray]:
+    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0, crop=None,
+                         samples: int = 1) -> list[np.ndarray]:
         n = self.palette.n
         labels = [tensor_to_labels(np.asarray(t)) for t in tensors]
-        return [labels_to_tensor(p, n)[: n + 2] for p in self.complete_many(labels, steps, sampler, seed, crop=crop)]
+        preds = self.complete_many(labels, steps, sampler, seed, crop=crop, samples=samples)
+        return [labels_to_tensor(p, n)[: n + 2] for p in preds]

@@ -57,6 +57,7 @@ class EvaluateConfig:
     limit: int | None = None
     steps: int | None = None  # sampling steps (None: the checkpoint's T)
     sampler: str = "sde"
+    samples: int = 1  # completions per pair; >1 scores their per-cell vote
     seed: int = 0
     goals: tuple[str, ...] = OBJECTNAV_GOALS
     hit_radius_m: float = 1.0
@@ -272,7 +273,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
             record["nn_top5_oracle"] = index.ids[near[best]]
         else:  # plmd
             pred = np.asarray(
-                completer.complete_labels(inp, steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed),
+                completer.complete_labels(inp, steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples),
                 dtype=np.int16,
             )
             if pred.shape != inp.shape:

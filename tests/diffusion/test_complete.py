@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from plmd_cli.cli.app import main
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.synthetic import SyntheticConfig, synthetic_pair
-from plmd_cli.diffusion.complete import Completer
+from plmd_cli.diffusion.complete import Completer, majority_vote
 from plmd_cli.diffusion.sample import sample_chains
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
@@ -50,6 +50,25 @@ def test_complete_never_changes_an_observed_cell(completer, seed, h, w, steps, s
     observed = labels != UNKNOWN
     np.testing.assert_array_equal(out[observed], labels[observed])
     assert out.min() >= 0 and out.max() < CATEGORY_BASE + PAL.n
+
+
+def test_majority_vote_takes_the_most_frequent_label_per_cell():
+    rng = np.random.default_rng(0)
+    draws = rng.integers(0, 5, size=(2, 5, 6, 7))
+    voted = majority_vote(draws, 5)
+    counts = np.stack([(draws == label).sum(1) for label in range(5)], axis=1)
+    assert (np.take_along_axis(counts, voted[:, None].astype(np.int64), 1)[:, 0] == counts.max(1)).all()
+    np.testing.assert_array_equal(majority_vote(np.array([[[[2]], [[1]]]]), 3), [[[1]]])  # tie: lower label
+
+
+def test_samples_keep_observed_cells_and_are_seeded(completer):
+    _, inp = _partial(4, pad=((3, 0), (0, 5)))
+    voted = completer.complete_labels(inp, steps=3, seed=2, samples=3)
+    observed = inp != UNKNOWN
+    np.testing.assert_array_equal(voted[observed], inp[observed])
+    np.testing.assert_array_equal(voted, completer.complete_labels(inp, steps=3, seed=2, samples=3))
+    with pytest.raises(PlmdError, match="samples must be at least 1"):
+        completer.complete_labels(inp, samples=0)
 
 
 def test_completion_is_seeded(completer):

@@ -22,6 +22,7 @@ def register(app: typer.Typer) -> None:
         checkpoint: Annotated[Path, typer.Option("--checkpoint", help="Checkpoint folder from `plmd train`.")],
         steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default T; fewer = strided schedule).")] = None,
         sampler: Annotated[str, typer.Option(help="sde (stochastic) | ode (deterministic).")] = "sde",
+        samples: Annotated[int, typer.Option(help="Completions drawn per map; >1 keeps each cell's most frequent label.")] = 1,
         vector: Annotated[Optional[Path], typer.Option("--vector", help="Also write L^P = [S^P, C^P] as .npz (a folder in folder mode).")] = None,
         device: Annotated[str, typer.Option(help="cpu | cuda.")] = "cpu",
         batch_size: Annotated[int, typer.Option("--batch-size", help="Maps completed together in folder mode.")] = 8,
@@ -73,7 +74,7 @@ def register(app: typer.Typer) -> None:
         t0 = time.perf_counter()
         with progress("completing", len(maps), disable=len(maps) == 1) as advance:
             # Noise is seeded per map position, so results do not depend on --batch-size.
-            preds = completer.complete_many(maps, steps, sampler, seed, on_batch=advance)
+            preds = completer.complete_many(maps, steps, sampler, seed, on_batch=advance, samples=samples)
         seconds = time.perf_counter() - t0
         items = []
         for p_in, p_out, p_vec, before, after in zip(inputs, outputs, vectors, maps, preds):
@@ -84,7 +85,7 @@ def register(app: typer.Typer) -> None:
                           "observed_fraction": round(float((before != 0).mean()), 4),
                           "completed_fraction": round(float((after != 0).mean()), 4)})
         result = {"checkpoint": str(checkpoint), "variant": completer.variant, "sampler": sampler,
-                  "steps": steps or completer.T, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
+                  "steps": steps or completer.T, "samples": samples, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
                   "seconds_per_map": round(seconds / len(items), 3), "items": items}
 
         def human() -> None:

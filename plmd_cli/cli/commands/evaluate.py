@@ -37,6 +37,7 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,
         steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Sampling steps (default: the checkpoint's T).")] = None,
         sampler: Annotated[str, typer.Option("--sampler", help="Reverse process: sde or ode.")] = "sde",
+        samples: Annotated[int, typer.Option("--samples", min=1, help="Completions per pair; >1 scores their per-cell vote.")] = 1,
         metres_per_pixel: Annotated[
             Optional[float], typer.Option("--metres-per-pixel", help="Map scale for the 1 m goal hit (default: from dataset.json).")
         ] = None,
@@ -63,6 +64,7 @@ def register(app: typer.Typer) -> None:
             limit=limit,
             steps=steps,
             sampler=sampler,
+            samples=samples,
             seed=seed,
             metres_per_pixel=metres_per_pixel,
             retrieval_pool=retrieval_pool,
