@@ -91,6 +91,12 @@ def model_card(model: PlmdModel, training: dict) -> str:
         f"- SDE: T = {cfg.T}, lambda = {cfg.max_sigma:.4f}, schedule `{cfg.schedule}`, eps = {cfg.eps}",
         f"- palette `{model.palette.name}` (sha256 {model.palette.sha256[:12]}...), resolution {cfg.resolution} px",
         f"- dataset: {training.get('dataset', 'unknown')} {training.get('dataset_pairs', '')}",
+    ]
+    tc = training.get("train_config")
+    if tc:
+        lines.append(f"- objective: loss `{tc.get('loss', 'l1')}`, weights `{tc.get('loss_weight')}`, supervision "
+                     f"`{tc.get('supervision')}`, lr {tc.get('lr')}, batch {tc.get('batch_size')}, seed {tc.get('seed')}")
+    lines += [
         "",
         "## Training",
         "",

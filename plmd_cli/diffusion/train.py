@@ -10,10 +10,12 @@ net, unknown cells, 128 px; numbers in the MODEL_CARD):
   x0, by a noise-dependent residual worth 0.47 x0 units at t = T, more than the free/unknown
   contrast the network has to learn there.
 - Squared error (`loss="l2"`, default) instead of IR-SDE's L1. L1 makes x0_hat the per-pixel
-  median of p(x0 | x_t); at large t an unseen cell is more often outside the house (white) than
-  any single other class, so the median is white, every chain starts towards white and never
-  leaves it (trained at t = T only, L1 drove x0_hat to 0.999 white while the mean is 0.80). The
-  reverse SDE needs the posterior *mean*, which is what L2 estimates (0.87 after 300 steps).
+  median of p(x0 | x_t), L2 its mean, and the reverse SDE is built on the mean. At large t an
+  unseen cell is outside the house (white) more often than any single other class, and the L1
+  nets settled on white: trained at t = T only for 300 steps, L1 gave x0_hat = 0.999 in unknown
+  cells, L2 0.87 (true mean 0.80); after 400 steps of ordinary training the L1 net's sampled chains
+  were 100 % white in unknown cells, the L2 net's 34 % white / 45 % free / 20 % obstacle (true
+  45 / 40 / 16).
 
 The guide state c_{tau-1} the main network sees during training (`guide_state`):
 - `model` (default): draw c_tau from the obstacle SDE's marginal around the true c, then take one

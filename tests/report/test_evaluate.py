@@ -93,7 +93,7 @@ class OracleCompleter:
     def __init__(self, truth):
         self.truth = truth
 
-    def complete_labels(self, labels, steps=None, sampler="sde", seed=0):
+    def complete_labels(self, labels, steps=None, sampler="sde", seed=0, samples=1):
         return self.truth.copy()
 
 
