@@ -99,6 +99,8 @@ class MeanRevertingSDE:
         return mu + (xt - mu - self._at(self.sigma_bars, t, xt) * noise) / self._decay(t, xt)
 
     # -- reverse steps (t -> t-1) ------------------------------------------------------------
+    # IR-SDE's discretisations, part of this module's interface. plmd's sampler and training take
+    # the exact posterior step instead (bridge_mean / strided_step; see diffusion/train.py for why).
     def reverse_sde_step(self, x, score, t, mu, noise: torch.Tensor | None = None) -> torch.Tensor:
         """Euler-Maruyama step of the reverse SDE; noise=None gives the noise-free mean step."""
         theta = self._at(self.thetas, t, x)

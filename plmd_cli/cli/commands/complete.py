@@ -22,7 +22,7 @@ def register(app: typer.Typer) -> None:
         checkpoint: Annotated[Path, typer.Option("--checkpoint", help="Checkpoint folder from `plmd train`.")],
         steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default T; fewer = strided schedule).")] = None,
         sampler: Annotated[str, typer.Option(help="sde (stochastic) | ode (deterministic).")] = "sde",
-        samples: Annotated[int, typer.Option(help="Completions drawn per map; >1 keeps each cell's most frequent label.")] = 1,
+        samples: Annotated[int, typer.Option(min=1, help="Completions drawn per map; >1 keeps each cell's most frequent label.")] = 1,
         vector: Annotated[Optional[Path], typer.Option("--vector", help="Also write L^P = [S^P, C^P] as .npz (a folder in folder mode).")] = None,
         device: Annotated[str, typer.Option(help="cpu | cuda.")] = "cpu",
         batch_size: Annotated[int, typer.Option("--batch-size", help="Maps completed together in folder mode.")] = 8,
