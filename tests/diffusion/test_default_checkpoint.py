@@ -1,9 +1,9 @@
 """The shipped default checkpoint loads, keeps observed cells and completes held-out maps.
 
 The fixtures are four pairs of runs/data-h60's validation split (houses the model never saw):
-the partial map the explorer had built after 75-150 steps and the house's true layout. The first shipped
-model left every unknown cell white (it scored exactly as "unknown left unknown"); these checks
-fail for such a model.
+the partial map the explorer had built after 75-150 steps and the house's true layout. The
+first shipped model left every unknown cell white (it scored exactly as "unknown left unknown");
+these checks fail for such a model.
 """
 
 from pathlib import Path
@@ -43,7 +43,7 @@ def test_observed_cells_are_kept(completions):
         np.testing.assert_array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
 
 
-def test_unknown_cells_get_free_space_and_walls(completions):
+def test_unknown_cells_get_free_space_and_obstacles(completions):
     _, inputs, _, preds = completions
     unknown = np.concatenate([(p[i == UNKNOWN]) for i, p in zip(inputs, preds)])
     assert (unknown == FREE).mean() > 0.2  # measured 0.41
