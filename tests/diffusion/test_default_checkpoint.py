@@ -46,8 +46,8 @@ def test_observed_cells_are_kept(completions):
 def test_unknown_cells_get_free_space_and_obstacles(completions):
     _, inputs, _, preds = completions
     unknown = np.concatenate([(p[i == UNKNOWN]) for i, p in zip(inputs, preds)])
-    assert (unknown == FREE).mean() > 0.2  # measured 0.41
-    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.13 (0.16 in the true layouts)
+    assert (unknown == FREE).mean() > 0.2  # measured 0.40
+    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.14 (0.16 in the true layouts)
 
 
 def test_completion_beats_leaving_the_unknown_unknown(completions):
