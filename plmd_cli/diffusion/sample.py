@@ -3,9 +3,10 @@
 Every step t -> s (s = t-1 with steps == T, a strided grid with fewer) goes through the x0
 implied by the predicted noise: `sde` samples the exact bridge p(x_s | x_t, x0_hat), which at
 s = t-1 is the optimal reverse state the networks are trained to reproduce plus its posterior
-noise; `ode` takes the deterministic DDIM-style jump. (IR-SDE's Euler-Maruyama step is not used:
-it disagrees with the training objective, see diffusion/train.py.) The main network at time t sees the guide state at the next grid
-time s (t-1 without striding), which is what it was trained on.
+noise; `ode` takes the deterministic DDIM-style jump. (IR-SDE's Euler-Maruyama step is not
+used: it disagrees with the training objective, see diffusion/train.py.) The main network at
+time t sees the guide state at the next grid time s (t-1 without striding), which is what it
+was trained on.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ main (semantic) network conditioned on the guide chain's state at tau-1.
 
 Loss: IR-SDE's maximum-likelihood objective, the distance between the network's reverse step and
 the optimal reverse state x*_{t-1}, with two departures, both measured on runs/data-h60 (obstacle
-net, unknown cells, 128 px; numbers in the MODEL_CARD):
+net, unknown cells of val pairs, 128 px):
 - The network's reverse step is the optimal reverse state at its own x0 estimate,
   x*_{t-1}(x_t, x0_hat) - the exact Gaussian-posterior step the sampler takes. IR-SDE takes an
   Euler-Maruyama step with the predicted score instead; that step misses x*_{t-1} even at the true
@@ -239,7 +239,7 @@ def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, cfg: "
                        weighting=cfg.loss_weight, norm=cfg.loss)
     guide = guide_state_for_training(model, batch, cfg.guide_state) if model.has_guide else None
     return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide,
-                   cfg.loss_weight, cfg.loss)
+                   weighting=cfg.loss_weight, norm=cfg.loss)
 
 
 # ---- validation -------------------------------------------------------------------------------
