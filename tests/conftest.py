@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -42,3 +43,31 @@ def run_cli(*args: str, cwd=None) -> subprocess.CompletedProcess:
         cwd=cwd,
         timeout=120,
     )
+
+
+class CliResult(NamedTuple):
+    code: int
+    out: str
+    err: str
+
+
+@pytest.fixture
+def cli(capsys):
+    """In-process `plmd ARGS` -> CliResult(code, out, err); fails the test on any traceback.
+
+    Faster than run_cli's subprocess, which stays for what only a real process shows (the
+    console script, exit codes at the OS level)."""
+    from plmd_cli.cli.app import main
+
+    def run(*args) -> CliResult:
+        capsys.readouterr()  # drop what the test printed before
+        try:
+            main([str(a) for a in args])
+            code = 0
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else int(e.code is not None)
+        out, err = capsys.readouterr()
+        assert "Traceback" not in out + err, err
+        return CliResult(code, out, err)
+
+    return run

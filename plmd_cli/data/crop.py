@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from plmd_cli.labelmap import UNKNOWN
+from plmd_cli.labelmap import UNKNOWN, resize_nearest
 
 
 @dataclass(frozen=True)
@@ -51,13 +51,6 @@ def rotate_square(a: np.ndarray, view: View) -> np.ndarray:
     if view.flip:
         out = out[:, ::-1]
     return np.ascontiguousarray(out, dtype=np.int16)
-
-
-def resize_nearest(a: np.ndarray, size: int) -> np.ndarray:
-    """Nearest-neighbour resize of a square label grid, sampling cell centres (deterministic)."""
-    n = a.shape[0]
-    idx = np.minimum(((np.arange(size) + 0.5) * n / size).astype(np.int64), n - 1)
-    return np.ascontiguousarray(a[np.ix_(idx, idx)])
 
 
 def square_bounds(mask: np.ndarray, margin: int) -> tuple[int, int, int] | None:

@@ -20,11 +20,17 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_json, atomic_write_text, read_jsonl, sha256_file
-from plmd_cli.labelmap import Palette, load_palette, read_label_map, write_label_map
+from plmd_cli.labelmap import Palette, load_palette, load_recorded_palette, read_label_map, write_label_map
 
 FORMAT = "plmd-dataset"
 FORMAT_VERSION = 1
 CONFIG_FILE = "collect_config.json"  # written first: a resumed run must use the same settings
+
+# What the network learns to produce for the unknown cells: "target" is the paper's s_gt / c_gt,
+# the explored map at step F; "truth" is the scene's true layout (collected datasets record it),
+# with the observed cells kept as observed, so the model learns to complete towards the real
+# house instead of towards what FBE happened to see by step F.
+SUPERVISIONS = ("target", "truth")
 
 
 @dataclass(frozen=True)
@@ -133,41 +139,87 @@ class DatasetWriter:
 
 
 # ---- reading -------------------------------------------------------------------------------
+# Metres per pixel when neither the pair nor dataset.json says (the mapper's 5 cm cells).
+DEFAULT_METRES_PER_PIXEL = 0.05
+
+
 @dataclass
 class Dataset:
+    """An opened, validated dataset folder. Pair files are decoded lazily, each with a clear error."""
+
     root: Path
-    meta: dict
+    meta: dict  # dataset.json
     records: list[dict]
     palette: Palette
 
-    def split(self, name: str) -> list[dict]:
-        return [r for r in self.records if r["split"] == name]
+    @property
+    def resolution(self) -> int:
+        return int(self.meta.get("resolution", 0))
 
-    def load_pair(self, rec: dict) -> PairImages:
-        truth = rec.get("truth")
-        return PairImages(
-            input=read_label_map(self.root / rec["input"], self.palette),
-            target=read_label_map(self.root / rec["target"], self.palette),
-            truth=read_label_map(self.root / truth, self.palette) if truth else None,
-        )
+    def split(self, name: str | None) -> list[dict]:
+        """The records of one split ('train', 'val'); None: all of them."""
+        return [r for r in self.records if name is None or r.get("split") == name]
+
+    def has(self, record: dict, key: str) -> bool:
+        return bool(record.get(key)) and (self.root / record[key]).exists()
+
+    def read(self, record: dict, key: str) -> np.ndarray:
+        """One label grid of a pair (`key`: input, target or truth)."""
+        if not record.get(key):
+            raise PlmdError(f"{self.root / 'manifest.jsonl'}: pair {record.get('id')} has no {key} map.")
+        path = self.root / record[key]
+        if not path.exists():
+            raise PlmdError(
+                f"{path} is listed in {self.root / 'manifest.jsonl'} but missing; "
+                "re-run plmd collect on this folder or restore the file."
+            )
+        labels = read_label_map(path, self.palette)
+        res = self.resolution
+        if res and labels.shape != (res, res):
+            raise PlmdError(f"{path} is {labels.shape[1]}x{labels.shape[0]}, but dataset.json says {res}x{res}.")
+        return labels
+
+    def load_pair(self, record: dict) -> PairImages:
+        return PairImages(self.read(record, "input"), self.read(record, "target"),
+                          self.read(record, "truth") if record.get("truth") else None)
+
+    def metres_per_pixel(self, record: dict | None = None) -> tuple[float, str]:
+        """The map scale and where it came from ('pair', 'dataset.json', 'config' or 'default').
+
+        Collected pairs are crops of different sizes resized to one resolution, so the scale is
+        per pair when the manifest records it.
+        """
+        sources = [("pair", record or {}), ("dataset.json", self.meta), ("config", self.meta.get("config") or {})]
+        for where, d in sources:
+            value = d.get("metres_per_pixel") if isinstance(d, dict) else None
+            if isinstance(value, (int, float)) and value > 0:
+                return float(value), where
+        return DEFAULT_METRES_PER_PIXEL, "default"
 
 
-def open_dataset(root: str | os.PathLike, verify: bool = False) -> Dataset:
-    """Read dataset.json + manifest; PlmdError with a clear sentence when the folder is not one."""
+def open_dataset(root: str | os.PathLike, verify: bool = False, palette: str | Palette | None = None) -> Dataset:
+    """Read and validate dataset.json + manifest (format, palette checksum, manifest checksum).
+
+    `verify` also checks every pair file against its sha256; `palette`, when given, must be the
+    dataset's. Every problem is one PlmdError sentence that names the folder and the fix.
+    """
     root = Path(root)
+    if not root.is_dir():
+        raise PlmdError(f"dataset folder {root} does not exist; create one with plmd collect.")
     meta_path = root / "dataset.json"
     if not meta_path.exists():
         hint = " (collection unfinished: rerun the same plmd collect command)" if (root / CONFIG_FILE).exists() else ""
         raise PlmdError(f"{root} has no dataset.json{hint}; point to a folder written by plmd collect.")
     try:
         meta = json.loads(meta_path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise PlmdError(f"{meta_path} is not valid JSON ({e}); recreate the dataset.") from None
-    if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
         raise PlmdError(f"{meta_path} is not a plmd dataset of format version {FORMAT_VERSION}.")
-    palette = load_palette(meta["palette"])
-    if palette.sha256 != meta.get("palette_sha256"):
-        raise PlmdError(f"{root} was written with a different '{meta['palette']}' palette than the installed one.")
+    pal = load_recorded_palette(meta.get("palette", ""), meta.get("palette_sha256"), str(root))
+    if palette is not None and load_palette(palette).sha256 != pal.sha256:
+        raise PlmdError(f"{root} uses palette '{pal.name}' but '{load_palette(palette).name}' was requested; "
+                        "use the dataset's palette or recollect the data.")
     manifest = root / "manifest.jsonl"
     text = manifest.read_text() if manifest.exists() else ""
     if hashlib.sha256(text.encode()).hexdigest() != meta.get("manifest_sha256"):
@@ -178,4 +230,4 @@ def open_dataset(root: str | os.PathLike, verify: bool = False) -> Dataset:
             for kind, digest in rec.get("sha256", {}).items():
                 if sha256_file(root / rec[kind]) != digest:
                     raise PlmdError(f"{root / rec[kind]} does not match its checksum; recreate the dataset.")
-    return Dataset(root=root, meta=meta, records=records, palette=palette)
+    return Dataset(root=root, meta=meta, records=records, palette=pal)

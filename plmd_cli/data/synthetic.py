@@ -15,11 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from plmd_cli.core.io import append_jsonl, atomic_write_json, sha256_file
-from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, Palette, load_palette, write_label_map
-
-DATASET_FORMAT = "plmd-dataset"
-DATASET_FORMAT_VERSION = 1
+from plmd_cli.data.store import DatasetWriter, PairImages
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, Palette, load_palette
 
 # Furniture that goes together (indices into the `plmd` palette's SemExp order are looked up by name).
 ROOM_KINDS = {
@@ -168,37 +165,30 @@ def write_dataset(
     seed: int = 0,
     val_fraction: float = 0.25,
 ) -> Path:
-    """Write a dataset folder (docs/dataset-format.md) of synthetic pairs; splits are by scene."""
-    out = Path(out)
-    pal = load_palette(palette) if not isinstance(palette, Palette) else palette
-    (out / "pairs").mkdir(parents=True, exist_ok=True)
-    manifest = out / "manifest.jsonl"
-    if manifest.exists():
-        manifest.unlink()
+    """Write a dataset folder (docs/dataset-format.md) of synthetic pairs; splits are by scene
+    (the last `val_fraction` of the scenes are val). Written through the dataset store."""
+    pal = load_palette(palette)
+    config = {"source": "synthetic", "seed": seed, "scenes": scenes, "pairs_per_scene": pairs_per_scene, **asdict(cfg)}
+    writer = DatasetWriter(out, config, pal)
+    writer.open()
     n_val = int(round(scenes * val_fraction))
-    counts = {"train": 0, "val": 0, "scenes_train": scenes - n_val, "scenes_val": n_val}
+    units, scene_split = [], {}
     for s in range(scenes):
         split = "val" if s >= scenes - n_val else "train"
+        scene, unit = f"synthetic_{s:04d}", f"syn{s:04d}"
         scene_rng = np.random.default_rng([seed, s])
         target = synthetic_house(scene_rng, pal, cfg)
+        records = []
         for e in range(pairs_per_scene):
             mask = exploration_mask(scene_rng, target, cfg)
             inp = np.where(mask, target, UNKNOWN).astype(np.int16)
-            pid = f"syn{s:04d}_e{e:02d}"
-            files = {"input": f"pairs/{pid}_input.png", "target": f"pairs/{pid}_target.png"}
-            write_label_map(out / files["input"], inp, pal)
-            write_label_map(out / files["target"], target, pal)
-            append_jsonl(manifest, {
-                "id": pid, "split": split, "scene": f"synthetic_{s:04d}", "episode": e, "step": 0, "aug": 0,
-                "observed_fraction": round(float(mask.mean()), 4), **files,
-                "sha256": {k: sha256_file(out / v) for k, v in files.items()},
-            })
-            counts[split] += 1
-    atomic_write_json(out / "dataset.json", {
-        "format": DATASET_FORMAT, "format_version": DATASET_FORMAT_VERSION,
-        "palette": pal.name, "palette_sha256": pal.sha256, "resolution": cfg.resolution,
-        "config": {"source": "synthetic", "seed": seed, "scenes": scenes, "pairs_per_scene": pairs_per_scene,
-                   **asdict(cfg)},
-        "counts": counts, "manifest_sha256": sha256_file(manifest),
-    })
-    return out
+            pid = f"{unit}_e{e:02d}"
+            rec = {"id": pid, "split": split, "scene": scene, "episode": e, "step": 0, "aug": 0,
+                   "observed_fraction": round(float(mask.mean()), 4)}
+            rec.update(writer.write_pair(pid, PairImages(inp, target, None)))
+            records.append(rec)
+        writer.finish_unit(unit, records)
+        units.append(unit)
+        scene_split[scene] = split
+    writer.finalize(units, scene_split, cfg.resolution)
+    return Path(out)

@@ -8,71 +8,19 @@ observed. Items are deterministic; augmentation belongs to the training loop, wh
 
 from __future__ import annotations
 
-import json
 import os
-from pathlib import Path
 
 import numpy as np
 import torch
 from torch.utils.data import Dataset
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.core.io import read_jsonl
-from plmd_cli.labelmap import UNKNOWN, Palette, load_palette, obstacle_rgb, read_label_map, semantic_rgb
-
-DATASET_FORMAT = "plmd-dataset"
-SUPPORTED_FORMAT_VERSIONS = (1,)
-
-
-def read_dataset_info(root: str | os.PathLike, palette: str | Palette | None = None) -> dict:
-    """Validated dataset.json; `palette` (if given) must be the dataset's palette."""
-    root = Path(root)
-    info_path = root / "dataset.json"
-    if not info_path.is_file():
-        raise PlmdError(f"{root} is not a plmd dataset folder (no dataset.json); create one with `plmd collect`.")
-    try:
-        info = json.loads(info_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise PlmdError(f"{info_path} is not valid JSON ({e}); the dataset may be incomplete, recollect it.") from None
-    if info.get("format") != DATASET_FORMAT or info.get("format_version") not in SUPPORTED_FORMAT_VERSIONS:
-        raise PlmdError(
-            f"{info_path} has format {info.get('format')!r} version {info.get('format_version')!r}; "
-            f"this plmd reads {DATASET_FORMAT} version {SUPPORTED_FORMAT_VERSIONS[-1]}."
-        )
-    pal = load_palette(info.get("palette", ""))
-    if info.get("palette_sha256") and info["palette_sha256"] != pal.sha256:
-        raise PlmdError(
-            f"{info_path} was written with a different version of palette '{pal.name}' "
-            "(sha256 mismatch); use the palette file the dataset was collected with."
-        )
-    if palette is not None:
-        want = load_palette(palette) if not isinstance(palette, Palette) else palette
-        if want.sha256 != pal.sha256:
-            raise PlmdError(
-                f"{root} uses palette '{pal.name}' but '{want.name}' was requested; "
-                "train with the dataset's palette or recollect the data."
-            )
-    return info
-
-
-def _resize_nearest(labels: np.ndarray, size: int) -> np.ndarray:
-    h, w = labels.shape
-    if (h, w) == (size, size):
-        return labels
-    rows = np.minimum(((np.arange(size) + 0.5) * h / size).astype(np.int64), h - 1)
-    cols = np.minimum(((np.arange(size) + 0.5) * w / size).astype(np.int64), w - 1)
-    return labels[rows[:, None], cols[None, :]]
+from plmd_cli.data.store import SUPERVISIONS, open_dataset
+from plmd_cli.labelmap import UNKNOWN, Palette, obstacle_rgb, resize_nearest, semantic_rgb
 
 
 def _to_chw(rgb: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(rgb.transpose(2, 0, 1))).float() / 255.0
-
-
-# What the network learns to produce for the unknown cells: "target" is the paper's s_gt / c_gt,
-# the explored map at step F; "truth" is the scene's true layout (collected datasets record it),
-# with the observed cells kept as observed, so the model learns to complete towards the real
-# house instead of towards what FBE happened to see by step F.
-SUPERVISIONS = ("target", "truth")
 
 
 class LabelMapPairs(Dataset):
@@ -90,12 +38,10 @@ class LabelMapPairs(Dataset):
         if supervision not in SUPERVISIONS:
             raise PlmdError(f"supervision must be one of {', '.join(SUPERVISIONS)}, got {supervision!r}.")
         self.supervision = supervision
-        self.root = Path(root)
-        self.info = read_dataset_info(self.root, palette)
-        self.palette = load_palette(self.info["palette"])
-        self.resolution = int(resolution or self.info["resolution"])
-        records = read_jsonl(self.root / "manifest.jsonl")
-        self.records = [r for r in records if split is None or r.get("split") == split]
+        self.dataset = open_dataset(root, palette=palette)
+        self.root, self.palette = self.dataset.root, self.dataset.palette
+        self.resolution = int(resolution or self.dataset.resolution)
+        self.records = self.dataset.split(split)
         if not self.records:
             raise PlmdError(f"{self.root} has no '{split}' pairs in manifest.jsonl; collect more data or pick another split.")
         # Decoded pairs are cached (two int16 grids each) unless that would pass ~2 GB.
@@ -110,18 +56,13 @@ class LabelMapPairs(Dataset):
         if self._cache is not None and i in self._cache:
             return self._cache[i]
         rec = self.records[i]
-        try:
-            inp = read_label_map(self.root / rec["input"], self.palette)
-            if self.supervision == "truth":
-                truth = read_label_map(self.root / rec["truth"], self.palette)
-                target = np.where(inp != UNKNOWN, inp, truth).astype(np.int16) if truth.shape == inp.shape else truth
-            else:
-                target = read_label_map(self.root / rec["target"], self.palette)
-        except KeyError as e:
-            raise PlmdError(f"{self.root}/manifest.jsonl: pair {rec.get('id')} lacks the field {e}.") from None
-        if target.shape != inp.shape:
-            raise PlmdError(f"{self.root}: pair {rec['id']} has input and target of different sizes.")
-        pair = (_resize_nearest(target, self.resolution), _resize_nearest(inp, self.resolution))
+        inp = self.dataset.read(rec, "input")
+        if self.supervision == "truth":
+            truth = self.dataset.read(rec, "truth")
+            target = np.where(inp != UNKNOWN, inp, truth).astype(np.int16)
+        else:
+            target = self.dataset.read(rec, "target")
+        pair = (resize_nearest(target, self.resolution), resize_nearest(inp, self.resolution))
         if self._cache is not None:
             self._cache[i] = pair
         return pair

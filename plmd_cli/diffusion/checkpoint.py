@@ -21,7 +21,7 @@ from plmd_cli import __version__
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes, atomic_write_json, sha256_bytes, sha256_file
 from plmd_cli.diffusion.model import ModelConfig, PlmdModel
-from plmd_cli.labelmap import Palette, load_palette
+from plmd_cli.labelmap import Palette, load_palette, load_recorded_palette
 
 CHECKPOINT_FORMAT = "plmd-checkpoint"
 CHECKPOINT_FORMAT_VERSION = 1
@@ -149,17 +149,9 @@ def _check_file(path: Path, cfg: dict, name: str) -> None:
 
 def check_palette(cfg: dict, path: Path, palette: str | Palette | None = None) -> Palette:
     """The checkpoint's palette, verified by content hash (and against `palette` if given)."""
-    try:
-        pal = load_palette(cfg["palette"])
-    except PlmdError as e:
-        raise PlmdError(f"{path}: the checkpoint's palette cannot be loaded ({e})") from None
-    if pal.sha256 != cfg.get("palette_sha256"):
-        raise PlmdError(
-            f"{path} was trained with a different version of palette '{pal.name}' (sha256 mismatch); "
-            "use the palette file it was trained with."
-        )
+    pal = load_recorded_palette(cfg.get("palette", ""), cfg.get("palette_sha256"), str(path))
     if palette is not None:
-        want = palette if isinstance(palette, Palette) else load_palette(palette)
+        want = load_palette(palette)
         if want.sha256 != pal.sha256:
             raise PlmdError(
                 f"{path} was trained with palette '{pal.name}' but the input uses '{want.name}'; "
@@ -168,41 +160,36 @@ def check_palette(cfg: dict, path: Path, palette: str | Palette | None = None) -
     return pal
 
 
-def resolve_device(name: str) -> torch.device:
-    """'auto' | 'cpu' | 'cuda' | 'cuda:N' -> torch.device; PlmdError if unusable here."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        dev = torch.device(name)
-    except RuntimeError:
-        raise PlmdError(f"device {name!r} is not a torch device; use cpu, cuda, cuda:0 or auto.") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise PlmdError(f"device {name} was asked for but CUDA is not available; use cpu.")
-    return dev
-
-
 def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu", palette=None) -> tuple[PlmdModel, dict]:
     """(model with the EMA weights, in eval mode, config dict); every problem is a PlmdError."""
     path = Path(path)
     cfg = read_checkpoint_config(path)
-    pal = check_palette(cfg, path, palette)
-    try:
-        mcfg = ModelConfig(**cfg["model"])
-    except (KeyError, TypeError) as e:
-        raise PlmdError(f"{path / CONFIG} has an invalid model section ({e}); retrain with this plmd version.") from None
-    model = PlmdModel(mcfg, pal)
-    _check_file(path, cfg, WEIGHTS)
-    try:
-        state = st_load((path / WEIGHTS).read_bytes())
-    except (SafetensorError, OSError, ValueError) as e:
-        raise PlmdError(f"{path / WEIGHTS} is not a readable safetensors file ({e}).") from None
-    load_model_state(model, state, path / WEIGHTS)
+    model = PlmdModel(model_config_of(cfg, path), check_palette(cfg, path, palette))
+    load_model_state(model, read_weights(path, cfg), path / WEIGHTS)
     return model.to(device).eval(), cfg
 
 
-def load_model_state(model: PlmdModel, state: dict[str, torch.Tensor], where) -> None:
-    nets = {"main": model.main_net, "guide": model.guide_net}
-    for prefix, net in nets.items():
+def model_config_of(cfg: dict, path: Path) -> ModelConfig:
+    try:
+        return ModelConfig(**cfg["model"])
+    except (KeyError, TypeError) as e:
+        raise PlmdError(f"{path / CONFIG} has an invalid model section ({e}); retrain with this plmd version.") from None
+
+
+def read_weights(path: str | os.PathLike, cfg: dict) -> dict[str, torch.Tensor]:
+    """model.safetensors, checked against config.json's checksum: {"main.<param>" | "guide.<param>": tensor}."""
+    path = Path(path)
+    _check_file(path, cfg, WEIGHTS)
+    try:
+        return st_load((path / WEIGHTS).read_bytes())
+    except (SafetensorError, OSError, ValueError) as e:
+        raise PlmdError(f"{path / WEIGHTS} is not a readable safetensors file ({e}).") from None
+
+
+def load_model_state(model: PlmdModel, state: dict[str, torch.Tensor], where, nets: tuple[str, ...] = ("main", "guide")) -> None:
+    """Load `state` (as read_weights returns it) into the model's `nets` ("main" and/or "guide")."""
+    for prefix in nets:
+        net = model.main_net if prefix == "main" else model.guide_net
         part = {k[len(prefix) + 1 :]: v for k, v in state.items() if k.startswith(prefix + ".")}
         if net is None:
             if part:

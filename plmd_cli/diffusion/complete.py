@@ -24,26 +24,19 @@ import numpy as np
 import torch
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.diffusion.checkpoint import load_checkpoint, resolve_device
+from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.device import resolve_device
 from plmd_cli.diffusion.model import PlmdModel
-from plmd_cli.diffusion.sample import SAMPLERS, sample_chains
+from plmd_cli.diffusion.config import CROPS, SAMPLERS, check_choice
+from plmd_cli.diffusion.sample import sample_chains
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
     UNKNOWN,
     Palette,
-    labels_to_rgb,
     labels_to_tensor,
-    rgb_to_labels,
+    resize_nearest,
     tensor_to_labels,
 )
-
-
-def resize_nearest(labels: np.ndarray, height: int, width: int) -> np.ndarray:
-    """Nearest-neighbour resize of a label grid (pixel centres), exact for integer labels."""
-    h, w = labels.shape
-    rows = np.minimum(((np.arange(height) + 0.5) * h / height).astype(np.int64), h - 1)
-    cols = np.minimum(((np.arange(width) + 0.5) * w / width).astype(np.int64), w - 1)
-    return labels[rows[:, None], cols[None, :]]
 
 
 @dataclass(frozen=True)
@@ -66,9 +59,6 @@ def content_crop(observed: np.ndarray, margin: float, min_size: int = 1) -> Crop
     top = int((r0 + r1) // 2 - size // 2)
     left = int((c0 + c1) // 2 - size // 2)
     return Crop(top, left, size)
-
-
-CROPS = ("auto", "content", "none")
 
 
 def whole_map_crop(shape: tuple[int, int]) -> Crop:
@@ -111,8 +101,9 @@ class Completer:
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
                  crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto"):
-        if crop not in CROPS:
-            raise PlmdError(f"crop must be one of {', '.join(CROPS)}, got {crop!r}.")
+        check_choice("crop", crop, CROPS)
+        if not 0 <= crop_margin <= 4:
+            raise PlmdError(f"--margin must lie in [0, 4], got {crop_margin}.")
         self.crop = crop
         # channels_last lets oneDNN skip layout conversions around every conv: ~25 % faster on CPU.
         self.model = model.eval().to(memory_format=torch.channels_last)
@@ -122,9 +113,11 @@ class Completer:
         self.batch_size = int(batch_size)
 
     @classmethod
-    def load(cls, checkpoint_dir: str | os.PathLike, device: str = "cpu", **kwargs) -> "Completer":
+    def load(cls, checkpoint_dir: str | os.PathLike, device: str = "cpu", palette: str | Palette | None = None,
+             **kwargs) -> "Completer":
+        """`palette`, when given, must be the checkpoint's (the maps you will pass are drawn in it)."""
         dev = resolve_device(device)
-        model, cfg = load_checkpoint(checkpoint_dir, dev)
+        model, cfg = load_checkpoint(checkpoint_dir, dev, palette=palette)
         return cls(model, cfg, dev, **kwargs)
 
     @property
@@ -156,13 +149,11 @@ class Completer:
         """
         if int(samples) < 1:
             raise PlmdError(f"samples must be at least 1, got {samples}.")
-        if sampler not in SAMPLERS:
-            raise PlmdError(f"sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}.")
+        check_choice("sampler", sampler, SAMPLERS)
         if steps is not None and not 1 <= int(steps) <= self.T:
             raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
         crop_mode = crop or self.crop
-        if crop_mode not in CROPS:
-            raise PlmdError(f"crop must be one of {', '.join(CROPS)}, got {crop_mode!r}.")
+        check_choice("crop", crop_mode, CROPS)
         results: list[np.ndarray | None] = [None] * len(maps)
         jobs = []
         for i, labels in enumerate(maps):
@@ -231,18 +222,16 @@ class Completer:
                         seed: int = 0, crop: str | None = None, samples: int = 1) -> np.ndarray:
         return self.complete_many([labels], steps, sampler, seed, crop=crop, samples=samples)[0]
 
-    def complete_rgb(self, rgb: np.ndarray, steps: int | None = None, sampler: str = "sde", seed: int = 0,
-                     crop: str | None = None, samples: int = 1) -> np.ndarray:
-        """Visual label map (H, W, 3) uint8 in the checkpoint's palette -> completed visual map."""
-        labels = rgb_to_labels(rgb, self.palette)
-        return labels_to_rgb(self.complete_labels(labels, steps, sampler, seed, crop, samples), self.palette)
+    def complete_tensor(self, map_tensor, steps: int | None = None, sampler: str = "sde",
+                        seed: int = 0, crop: str | None = None, samples: int = 1):
+        """(n+4, H, W) map tensor -> L^P = [S^P (n), C^P (2: obstacle, free/explored)] float32.
 
-    def complete_tensor(self, map_tensor: np.ndarray, steps: int | None = None, sampler: str = "sde",
-                        seed: int = 0, crop: str | None = None, samples: int = 1) -> np.ndarray:
-        """(n+4, H, W) map tensor -> L^P = [S^P (n), C^P (2: obstacle, free/explored)] float32."""
-        arr = np.asarray(map_tensor)
-        if hasattr(map_tensor, "detach"):
-            arr = map_tensor.detach().cpu().numpy()
+        Takes what another navigation stack holds: a numpy array or a torch tensor on any device,
+        with or without grad. A tensor comes back as a tensor on the same device (no grad), an
+        array as an array.
+        """
+        is_tensor = torch.is_tensor(map_tensor)
+        arr = map_tensor.detach().cpu().float().numpy() if is_tensor else np.asarray(map_tensor)
         n = self.palette.n
         if arr.ndim != 3 or arr.shape[0] != n + 4:
             raise PlmdError(
@@ -250,11 +239,5 @@ class Completer:
                 f"({n} categories + 4), got {tuple(arr.shape)}."
             )
         labels = tensor_to_labels(arr)
-        return labels_to_tensor(self.complete_labels(labels, steps, sampler, seed, crop, samples), n)[: n + 2]
-
-    def complete_tensors(self, tensors: list[np.ndarray], steps=None, sampler="sde", seed=0, crop=None,
-                         samples: int = 1) -> list[np.ndarray]:
-        n = self.palette.n
-        labels = [tensor_to_labels(np.asarray(t)) for t in tensors]
-        preds = self.complete_many(labels, steps, sampler, seed, crop=crop, samples=samples)
-        return [labels_to_tensor(p, n)[: n + 2] for p in preds]
+        lp = labels_to_tensor(self.complete_labels(labels, steps, sampler, seed, crop, samples), n)[: n + 2]
+        return torch.from_numpy(lp).to(map_tensor.device) if is_tensor else lp

@@ -15,82 +15,13 @@ representation can draw, so it never produces a colour outside the palette.
 
 from __future__ import annotations
 
-import copy
-from dataclasses import asdict, dataclass
-
 import torch
 from torch import nn
 
-from plmd_cli.core.errors import PlmdError
-from plmd_cli.diffusion.nets import ARCHITECTURES, FUSIONS, NetConfig, UNet
-from plmd_cli.diffusion.sde import SCHEDULES, MeanRevertingSDE
+from plmd_cli.diffusion.config import VARIANTS, ModelConfig, VariantSpec  # noqa: F401 - re-exported
+from plmd_cli.diffusion.nets import UNet
+from plmd_cli.diffusion.sde import MeanRevertingSDE
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, Palette
-
-
-@dataclass(frozen=True)
-class VariantSpec:
-    main: str  # "semantic" | "combined"
-    guide: str | None  # "obstacle" | "gray" | None
-
-
-VARIANTS: dict[str, VariantSpec] = {
-    "plmd": VariantSpec(main="semantic", guide="obstacle"),
-    "ir-sde": VariantSpec(main="combined", guide=None),
-    "no-obstacle": VariantSpec(main="semantic", guide=None),
-    "strdiffusion": VariantSpec(main="combined", guide="gray"),
-}
-PREDICTIONS = ("x0", "noise")
-CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    variant: str = "plmd"
-    arch: str = "small"
-    fusion: str = "spade"
-    resolution: int = 128
-    T: int = 100
-    max_sigma: float = 30 / 255
-    schedule: str = "cosine"
-    eps: float = 0.005
-    # What the UNet outputs before it becomes a noise estimate (see Denoiser): "x0" (default) or
-    # "noise" (IR-SDE's raw parameterisation).
-    prediction: str = "x0"
-
-    def validate(self) -> "ModelConfig":
-        if self.variant not in VARIANTS:
-            raise PlmdError(f"unknown variant '{self.variant}'; choose one of {', '.join(VARIANTS)}.")
-        if self.arch not in ARCHITECTURES:
-            raise PlmdError(f"unknown architecture '{self.arch}'; choose one of {', '.join(ARCHITECTURES)}.")
-        if self.fusion not in FUSIONS:
-            raise PlmdError(f"unknown fusion '{self.fusion}'; choose one of {', '.join(FUSIONS)}.")
-        if self.schedule not in SCHEDULES:
-            raise PlmdError(f"unknown schedule '{self.schedule}'; choose one of {', '.join(SCHEDULES)}.")
-        factor = 2 ** (len(ARCHITECTURES[self.arch]["mults"]) - 1)
-        if self.resolution < factor or self.resolution % factor:
-            raise PlmdError(f"--resolution {self.resolution} must be a positive multiple of {factor} for arch '{self.arch}'.")
-        if self.T < 1:
-            raise PlmdError("T must be at least 1.")
-        if self.prediction not in PREDICTIONS:
-            raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
-        return self
-
-    @property
-    def spec(self) -> VariantSpec:
-        return VARIANTS[self.variant]
-
-    def guide_net_config(self) -> NetConfig | None:
-        if self.spec.guide is None:
-            return None
-        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0, **ARCHITECTURES[self.arch])
-
-    def main_net_config(self) -> NetConfig:
-        g = CHANNELS[self.spec.guide] if self.spec.guide else 0
-        return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion,
-                         **ARCHITECTURES[self.arch])
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 # ---- label grids <-> images -------------------------------------------------------------------
@@ -192,13 +123,3 @@ class PlmdModel(nn.Module):
     @property
     def has_guide(self) -> bool:
         return self.guide_net is not None
-
-    def with_nets(self, guide_net: nn.Module | None = None, main_net: nn.Module | None = None) -> "PlmdModel":
-        """A shallow copy that uses other weights (e.g. EMA copies) for sampling."""
-        other = copy.copy(self)
-        other._modules = dict(self._modules)
-        if guide_net is not None:
-            other._modules["guide_net"] = guide_net
-        if main_net is not None:
-            other._modules["main_net"] = main_net
-        return other

@@ -16,9 +16,8 @@ from typing import Callable
 import numpy as np
 import torch
 
+from plmd_cli.diffusion.config import SAMPLERS
 from plmd_cli.diffusion.model import PlmdModel
-
-SAMPLERS = ("sde", "ode")
 
 
 def timesteps(T: int, steps: int | None) -> list[int]:

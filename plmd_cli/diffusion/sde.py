@@ -15,7 +15,7 @@ import math
 
 import torch
 
-SCHEDULES = ("cosine", "linear", "constant")
+from plmd_cli.diffusion.config import SCHEDULES
 
 
 def _theta_schedule(name: str, T: int) -> torch.Tensor:
@@ -86,10 +86,6 @@ class MeanRevertingSDE:
     def sample_xt(self, x0: torch.Tensor, mu: torch.Tensor, t, noise: torch.Tensor) -> torch.Tensor:
         return self.marginal_mean(x0, mu, t) + self._at(self.sigma_bars, t, x0) * noise
 
-    def score_from_noise(self, noise: torch.Tensor, t) -> torch.Tensor:
-        """The network predicts the standard-normal noise of x_t; score = -noise / sigma_bar_t."""
-        return -noise / self._at(self.sigma_bars, t, noise)
-
     def noise_from_state(self, xt: torch.Tensor, x0: torch.Tensor, mu: torch.Tensor, t) -> torch.Tensor:
         """Inverse of sample_xt: the noise that turns x0 into xt."""
         return (xt - self.marginal_mean(x0, mu, t)) / self._at(self.sigma_bars, t, xt)
@@ -97,24 +93,6 @@ class MeanRevertingSDE:
     def x0_from_noise(self, xt: torch.Tensor, noise: torch.Tensor, mu: torch.Tensor, t) -> torch.Tensor:
         """x0 implied by a noise estimate (used by the strided sampler)."""
         return mu + (xt - mu - self._at(self.sigma_bars, t, xt) * noise) / self._decay(t, xt)
-
-    # -- reverse steps (t -> t-1) ------------------------------------------------------------
-    # IR-SDE's discretisations, part of this module's interface. plmd's sampler and training take
-    # the exact posterior step instead (bridge_mean / strided_step; see diffusion/train.py for why).
-    def reverse_sde_step(self, x, score, t, mu, noise: torch.Tensor | None = None) -> torch.Tensor:
-        """Euler-Maruyama step of the reverse SDE; noise=None gives the noise-free mean step."""
-        theta = self._at(self.thetas, t, x)
-        sigma = self._at(self.sigmas, t, x)
-        x = x - (theta * (mu - x) - sigma**2 * score) * self.dt
-        if noise is not None:
-            x = x - sigma * math.sqrt(self.dt) * noise
-        return x
-
-    def reverse_ode_step(self, x, score, t, mu) -> torch.Tensor:
-        """Step of the probability-flow ODE (half the score term, no noise)."""
-        theta = self._at(self.thetas, t, x)
-        sigma = self._at(self.sigmas, t, x)
-        return x - (theta * (mu - x) - 0.5 * sigma**2 * score) * self.dt
 
     def optimal_reverse_state(self, xt, x0, mu, t) -> torch.Tensor:
         """x*_{t-1}: the mean of p(x_{t-1} | x_t, x0), IR-SDE's maximum-likelihood training target."""

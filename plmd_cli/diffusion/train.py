@@ -49,60 +49,18 @@ from plmd_cli.core.io import atomic_save_png
 from plmd_cli.data.torch_dataset import LabelMapPairs
 from plmd_cli.diffusion.checkpoint import (
     TRAIN_STATE,
-    _check_file,
+    check_palette,
     load_model_state,
     load_train_state,
     read_checkpoint_config,
-    resolve_device,
+    read_weights,
     save_checkpoint,
 )
-from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.diffusion.device import resolve_device
+from plmd_cli.diffusion.config import STAGES, TrainConfig
+from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.sample import sample_chains, sample_guide_chain
 from plmd_cli.labelmap import UNKNOWN
-
-STAGES = ("obstacle", "semantic", "all")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    data: str
-    out: str
-    variant: str = "plmd"
-    stage: str = "all"
-    steps: int = 2000  # per stage
-    batch_size: int = 8  # global, over all DDP ranks
-    resolution: int = 0  # 0 = the dataset's
-    arch: str = "small"
-    fusion: str = "spade"
-    T: int = 100
-    max_sigma: float = 30 / 255
-    schedule: str = "cosine"
-    eps: float = 0.005
-    prediction: str = "x0"  # see model.Denoiser
-    lr: float = 1e-4
-    betas: tuple[float, float] = (0.9, 0.99)
-    ema_decay: float = 0.999
-    grad_clip: float = 1.0
-    guide_state: str = "model"
-    supervision: str = "target"  # "target" (paper: the map at step F) | "truth" (see torch_dataset)
-    loss_weight: str = "x0"  # "x0" | "uniform" (see ml_loss)
-    loss: str = "l2"  # "l2" | "l1" (IR-SDE's; see the module docstring)
-    augment: bool = True
-    amp: bool = True  # CUDA only; ignored on CPU
-    device: str = "auto"
-    seed: int = 0
-    ckpt_every: int = 500
-    val_every: int = 500
-    val_pairs: int = 4
-    val_steps: int = 25  # sampling steps for the validation PSNR
-    resume: bool = False
-    max_bad_steps: int = 20  # consecutive non-finite steps before giving up
-
-    def model_config(self, resolution: int) -> ModelConfig:
-        return ModelConfig(variant=self.variant, arch=self.arch, fusion=self.fusion, resolution=resolution,
-                           T=self.T, max_sigma=self.max_sigma, schedule=self.schedule, eps=self.eps,
-                           prediction=self.prediction).validate()
-
 
 # ---- distributed ------------------------------------------------------------------------------
 
@@ -288,35 +246,18 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
 # ---- the loop ---------------------------------------------------------------------------------
 
 
-def _stages(cfg: TrainConfig, model: PlmdModel) -> list[str]:
-    if cfg.stage not in STAGES:
-        raise PlmdError(f"--stage {cfg.stage!r} is not one of {', '.join(STAGES)}.")
-    if not model.has_guide:
-        if cfg.stage == "obstacle":
-            raise PlmdError(f"variant '{cfg.variant}' has no obstacle/guide network; use --stage semantic or all.")
-        return ["semantic"]
-    return ["obstacle", "semantic"] if cfg.stage == "all" else [cfg.stage]
-
-
 def _net_of(model: PlmdModel, stage: str) -> nn.Module:
     return model.guide_net if stage == "obstacle" else model.main_net
 
 
 def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] | None = None) -> dict:
     """Train the requested stage(s) and write the checkpoint folder; returns the training summary."""
-    if cfg.steps < 1 or cfg.batch_size < 1:
-        raise PlmdError("--steps and --batch-size must be at least 1.")
+    cfg.validate()
     dist = setup_dist(cfg.device)
     if cfg.batch_size % dist.world:
         raise PlmdError(f"--batch-size {cfg.batch_size} must be divisible by the {dist.world} DDP processes.")
-    if cfg.guide_state not in ("model", "marginal"):
-        raise PlmdError("guide_state must be 'model' or 'marginal'.")
-    if cfg.loss_weight not in ("x0", "uniform"):
-        raise PlmdError("loss_weight must be 'x0' or 'uniform'.")
-    if cfg.loss not in ("l2", "l1"):
-        raise PlmdError("loss must be 'l2' or 'l1'.")
     torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
-    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.resolution or None, supervision=cfg.supervision)
+    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.model.resolution or None, supervision=cfg.supervision)
     try:
         val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution, supervision=cfg.supervision)
     except PlmdError:
@@ -327,7 +268,7 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
                      "dataset_pairs": {"train": len(ds), "val": len(val) if val else 0}, "stages": {}}
     ema_model = copy.deepcopy(model)
     start: dict = {}
-    stages = _stages(cfg, model)
+    stages = cfg.stages()
     if cfg.resume or (stages == ["semantic"] and model.has_guide):
         summary, start = _restore(out, cfg, model, ema_model, summary, stages, required=cfg.resume)
     model.to(dist.device)
@@ -355,8 +296,6 @@ def _jsonable_config(cfg: TrainConfig) -> dict:
 
 def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, required: bool):
     """Load weights (and the resume state) of an earlier run into model / ema_model."""
-    from safetensors.torch import load_file
-
     if not (out / "config.json").exists():
         if required:
             raise PlmdError(f"--resume: {out} holds no checkpoint to resume from; drop --resume to start fresh.")
@@ -365,17 +304,13 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
     if ck["model"] != model.cfg.to_dict():
         diff = sorted(k for k in ck["model"] if ck["model"][k] != model.cfg.to_dict().get(k))
         raise PlmdError(f"{out} was trained with a different model configuration ({', '.join(diff)}); use another --out.")
-    if ck.get("palette_sha256") != model.palette.sha256:
-        raise PlmdError(f"{out} was trained with another palette than the dataset's; use another --out.")
-    _check_file(out, ck, "model.safetensors")
-    state = load_file(str(out / "model.safetensors"))
+    check_palette(ck, out, model.palette)
+    state = read_weights(out, ck)
     old = ck.get("training", {}).get("stages", {})
     if not cfg.resume:
         # Stage 2 on its own: take the trained obstacle network, start the semantic one fresh.
-        guide = {k: v for k, v in state.items() if k.startswith("guide.")}
-        fresh = {f"main.{k}": v for k, v in model.main_net.state_dict().items()}
-        load_model_state(model, {**guide, **fresh}, out / "model.safetensors")
-        load_model_state(ema_model, {**guide, **fresh}, out / "model.safetensors")
+        for m in (model, ema_model):
+            load_model_state(m, state, out / "model.safetensors", nets=("guide",))
         if "obstacle" in old:
             summary["stages"]["obstacle"] = old["obstacle"]
         return summary, {}

@@ -8,6 +8,7 @@ from plmd_cli.labelmap.convert import (
     obstacle_rgb,
     observed_mask,
     remap_labels,
+    resize_nearest,
     rgb_to_labels,
     semantic_rgb,
     tensor_to_labels,
@@ -28,13 +29,14 @@ from plmd_cli.labelmap.palette import (
     Palette,
     list_palettes,
     load_palette,
+    load_recorded_palette,
     palette_from_dict,
 )
 
 __all__ = [
     "CATEGORY_BASE", "DEFAULT_PALETTE", "FREE", "OBSTACLE", "UNKNOWN", "Palette",
     "UnmatchedColorsError", "labels_from_parts", "labels_to_rgb", "labels_to_tensor",
-    "list_palettes", "load_palette", "obstacle_rgb", "observed_mask", "palette_from_dict",
-    "read_image_rgb", "read_label_map", "read_map_tensor", "remap_labels", "rgb_to_labels",
+    "list_palettes", "load_palette", "load_recorded_palette", "obstacle_rgb", "observed_mask", "palette_from_dict",
+    "read_image_rgb", "read_label_map", "read_map_tensor", "remap_labels", "resize_nearest", "rgb_to_labels",
     "semantic_rgb", "tensor_to_labels", "write_label_map", "write_map_tensor",
 ]

@@ -220,3 +220,15 @@ def remap_labels(labels: np.ndarray, source: Palette, target: Palette) -> tuple[
         if count:
             dropped[source.categories[k]] = count
     return out, dropped
+
+
+def resize_nearest(labels: np.ndarray, height: int, width: int | None = None) -> np.ndarray:
+    """Nearest-neighbour resize of a label grid, sampling cell centres: exact for integer labels
+    (no blending invents a label) and deterministic. `width` defaults to `height` (a square)."""
+    width = height if width is None else width
+    h, w = labels.shape[:2]
+    if (h, w) == (height, width):
+        return labels
+    rows = np.minimum(((np.arange(height) + 0.5) * h / height).astype(np.int64), h - 1)
+    cols = np.minimum(((np.arange(width) + 0.5) * w / width).astype(np.int64), w - 1)
+    return np.ascontiguousarray(labels[rows[:, None], cols[None, :]])

@@ -99,9 +99,6 @@ class Palette:
         rows = [self.reserved["unknown"], self.reserved["free"], self.reserved["obstacle"], *self.category_colors]
         return np.asarray(rows, dtype=np.uint8)
 
-    def color_of(self, label: int) -> tuple[int, int, int]:
-        return tuple(int(v) for v in self.label_colors()[label])
-
     def decode_table(self) -> tuple[np.ndarray, np.ndarray]:
         """Every colour the palette draws and the label it decodes to.
 
@@ -245,3 +242,21 @@ def load_palette(name_or_path: str | os.PathLike | Palette = DEFAULT_PALETTE) ->
     if isinstance(name_or_path, Palette):
         return name_or_path
     return _load_cached(str(name_or_path))
+
+
+def load_recorded_palette(name: str, sha256: str | None, where: str) -> Palette:
+    """The palette a dataset or checkpoint recorded (`name` + content hash), verified.
+
+    The one place a recorded palette checksum is checked: a file written with another version of
+    a palette would otherwise decode to silently wrong labels.
+    """
+    try:
+        pal = load_palette(name)
+    except PlmdError as e:
+        raise PlmdError(f"{where}: its palette cannot be loaded ({e})") from None
+    if sha256 and pal.sha256 != sha256:
+        raise PlmdError(
+            f"{where} was written with a different version of palette '{pal.name}' than the installed one "
+            "(sha256 mismatch); use the palette file it was made with."
+        )
+    return pal

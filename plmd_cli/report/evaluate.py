@@ -36,9 +36,10 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
+from plmd_cli.diffusion.config import SAMPLERS, check_choice
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
 from plmd_cli.localize import LocalizeConfig, localize
-from plmd_cli.report.dataset import Dataset, open_dataset
+from plmd_cli.data.store import Dataset, open_dataset
 from plmd_cli.report.metrics import BOUNDARY_TOLERANCE, PSNR_CAP_DB, finite_psnr, goal_hit, map_metrics, psnr
 
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
@@ -72,8 +73,8 @@ class EvaluateConfig:
     reference: str = "truth"
 
     def __post_init__(self) -> None:
-        if self.reference not in ("truth", "target"):
-            raise PlmdError(f"--reference must be truth or target, got {self.reference!r}.")
+        check_choice("reference", self.reference, ("truth", "target"))
+        check_choice("sampler", self.sampler, SAMPLERS)
 
     def resolved_variants(self) -> tuple[str, ...]:
         if not self.variants:
@@ -229,16 +230,8 @@ def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int
 
 def _load_completer(checkpoint: str, ds: Dataset):
     from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
-    from plmd_cli.labelmap import load_palette
 
-    completer = Completer.load(checkpoint, device="cpu")
-    pal = load_palette(completer.palette)
-    if pal.sha256 != ds.palette.sha256:
-        raise PlmdError(
-            f"checkpoint {checkpoint} uses palette '{pal.name}' but dataset {ds.root} uses "
-            f"'{ds.palette.name}'; evaluate on data collected with the checkpoint's palette."
-        )
-    return completer
+    return Completer.load(checkpoint, device="cpu", palette=ds.palette)
 
 
 def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, index, completer, examples_dir) -> dict:
@@ -289,16 +282,6 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
     return record
 
 
-def _checkpoint_files(cfg: EvaluateConfig) -> dict | None:
-    """The checkpoint's file checksums, so a resumed run notices a retrained model."""
-    if not cfg.checkpoint:
-        return None
-    try:
-        return json.loads((Path(cfg.checkpoint) / "config.json").read_text()).get("files")
-    except (OSError, ValueError, AttributeError):
-        return None  # Completer.load reports what is wrong with the folder
-
-
 def evaluate(
     cfg: EvaluateConfig,
     out_dir: str | Path,
@@ -326,7 +309,7 @@ def evaluate(
     completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
     needs_nn = any(v.startswith("nn_") for v in variants)
     index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
-    config_doc = {"config": asdict(cfg), "variants": list(variants), "checkpoint_files": _checkpoint_files(cfg),
+    config_doc = {"config": asdict(cfg), "variants": list(variants), "checkpoint_files": completer.config.get("files") if completer else None,
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"

@@ -11,10 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from plmd_cli.cli.app import main
 from plmd_cli.data.collect import CollectConfig, SceneRef, collect, split_scenes
 from plmd_cli.data.store import open_dataset
-
 from tests.conftest import run_cli
 
 TINY = ["--scenes", "2", "--steps", "30", "--every", "10", "--resolution", "32", "--seed", "1"]  # small houses 1, 2
@@ -24,13 +22,6 @@ def tree(root: Path) -> dict[str, str]:
     return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(root.rglob("*")) if p.is_file()}
 
-
-def cli(argv):
-    try:
-        main(argv)
-    except SystemExit as e:
-        return e.code
-    return 0
 
 
 @pytest.fixture(scope="module")
@@ -98,28 +89,26 @@ def test_split_never_shares_scenes():
     (["--workers", "0"], "--workers"),
     (["--palette", "nonexistent-palette"], "palette"),
 ])
-def test_invalid_arguments_exit_1_with_one_sentence(tmp_path, capsys, args, needle):
-    code = cli(["collect", "--out", str(tmp_path / "d"), *args])
-    err = capsys.readouterr().err
+def test_invalid_arguments_exit_1_with_one_sentence(tmp_path, cli, args, needle):
+    code, _, err = cli("collect", "--out", tmp_path / "d", *args)
     assert code == 1 and needle in err and "Traceback" not in err
 
 
-def test_unreadable_scene_folder_exits_1(tmp_path, capsys):
+def test_unreadable_scene_folder_exits_1(tmp_path, cli):
     bad = tmp_path / "scenes"
     bad.mkdir()
     (bad / "broken.glb").write_bytes(b"this is not a mesh")
     for d in (bad, tmp_path / "missing", tmp_path / "empty"):
         (tmp_path / "empty").mkdir(exist_ok=True)
-        code = cli(["collect", "--scene-dir", str(d), "--out", str(tmp_path / "o"), "--steps", "10", "--every", "5"])
-        err = capsys.readouterr().err
+        code, _, err = cli("collect", "--scene-dir", d, "--out", tmp_path / "o", "--steps", "10", "--every", "5")
         assert code == 1, err
         assert "Traceback" not in err and "error" in err
 
 
-def test_other_settings_in_the_same_folder_refused(reference, capsys):
+def test_other_settings_in_the_same_folder_refused(reference, cli):
     out, _ = reference
-    code = cli(["collect", *TINY[:-2], "--seed", "4", "--out", str(out)])
-    assert code == 1 and "other settings" in capsys.readouterr().err
+    code, _, err = cli("collect", *TINY[:-2], "--seed", "4", "--out", out)
+    assert code == 1 and "other settings" in err
 
 
 def test_scene_dir_of_house_files(tmp_path):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from plmd_cli.data.crop import View, make_views, resize_nearest, square_bounds
-from plmd_cli.labelmap import FREE, OBSTACLE, UNKNOWN
+from plmd_cli.data.crop import View, make_views, square_bounds
+from plmd_cli.labelmap import FREE, OBSTACLE, UNKNOWN, resize_nearest
 
 
 def room_map():

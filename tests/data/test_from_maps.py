@@ -8,7 +8,6 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.from_maps import FromMapsConfig, find_episodes, import_maps
 from plmd_cli.data.store import open_dataset
 from plmd_cli.labelmap import UNKNOWN, load_palette, write_label_map
-
 from tests.conftest import house_like_labels
 
 
@@ -96,19 +95,10 @@ def test_changed_settings_refuse_to_mix(maps_dir, tmp_path):
     assert meta["resolution"] == 32
 
 
-def test_cli_from_maps(maps_dir, tmp_path, capsys):
-    from plmd_cli.cli.app import main
-
-    def cli(argv):
-        try:
-            main(argv)
-        except SystemExit as e:
-            return e.code
-        return 0
-
-    assert cli(["collect", "--from-maps", str(maps_dir), "--out", str(tmp_path / "d"),
-                "--resolution", "32", "--min-pixels", "10", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
+def test_cli_from_maps(maps_dir, tmp_path, cli):
+    r = cli("collect", "--from-maps", maps_dir, "--out", tmp_path / "d", "--resolution", "32", "--min-pixels", "10", "--json")
+    assert r.code == 0
+    out = json.loads(r.out)
     assert out["counts"]["train"] + out["counts"]["val"] == 18
-    assert cli(["collect", "--from-maps", str(maps_dir), "--scene-dir", str(maps_dir), "--out", str(tmp_path / "e")]) == 1
-    assert "exclude each other" in capsys.readouterr().err
+    r = cli("collect", "--from-maps", maps_dir, "--scene-dir", maps_dir, "--out", tmp_path / "e")
+    assert r.code == 1 and "exclude each other" in r.err

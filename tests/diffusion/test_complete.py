@@ -8,7 +8,6 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from plmd_cli.cli.app import main
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.synthetic import SyntheticConfig, synthetic_pair
 from plmd_cli.diffusion.complete import Completer, majority_vote
@@ -111,6 +110,17 @@ def test_complete_tensor_returns_lp(completer):
         completer.complete_tensor(np.zeros((5, 8, 8), np.float32))
 
 
+@pytest.mark.parametrize("device", ["cpu"] + (["cuda"] if torch.cuda.is_available() else []))
+def test_complete_tensor_takes_a_torch_tensor_with_grad(completer, device):
+    """Another stack hands over its own map tensor: on any device, possibly part of a graph."""
+    _, inp = _partial(2)
+    array = labels_to_tensor(inp, PAL.n)
+    tensor = torch.from_numpy(array).to(device).requires_grad_(True)
+    lp = completer.complete_tensor(tensor, steps=3)
+    assert torch.is_tensor(lp) and lp.device == tensor.device and not lp.requires_grad
+    np.testing.assert_array_equal(lp.cpu().numpy(), completer.complete_tensor(array, steps=3))
+
+
 def test_bad_inputs_are_plmd_errors(completer, tmp_path):
     with pytest.raises(PlmdError):
         completer.complete_labels(np.full((4, 4), 99, np.int16))
@@ -145,20 +155,13 @@ def test_damaged_or_mismatched_checkpoints_fail_clearly(tmp_path):
         Completer.load(ck3)
 
 
-def _run(argv, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    return e.value.code, capsys.readouterr()
-
-
-def test_cli_complete_file_and_folder(tiny_checkpoint, tmp_path, capsys):
+def test_cli_complete_file_and_folder(tiny_checkpoint, tmp_path, cli):
     _, inp = _partial(4, pad=((3, 0), (0, 6)))
     src = tmp_path / "in.png"
     write_label_map(src, inp, PAL)
     out, vec = tmp_path / "pred.png", tmp_path / "pred.npz"
-    code, cap = _run(["complete", str(src), "--out", str(out), "--checkpoint", str(tiny_checkpoint),
-                      "--steps", "3", "--vector", str(vec), "--json"], capsys)
-    assert code in (0, None), cap.err
+    cap = cli("complete", src, "--out", out, "--checkpoint", tiny_checkpoint, "--steps", "3", "--vector", vec, "--json")
+    assert cap.code == 0, cap.err
     result = json.loads(cap.out)
     assert result["maps"] == 1 and result["seconds"] > 0
     pred = read_label_map(out, PAL)
@@ -168,24 +171,23 @@ def test_cli_complete_file_and_folder(tiny_checkpoint, tmp_path, capsys):
     folder.mkdir()
     for s in range(2):
         write_label_map(folder / f"m{s}.png", _partial(s)[1], PAL)
-    code, cap = _run(["complete", str(folder), "--out", str(tmp_path / "preds"), "--checkpoint",
-                      str(tiny_checkpoint), "--steps", "2"], capsys)
-    assert code in (0, None), cap.err
+    cap = cli("complete", folder, "--out", tmp_path / "preds", "--checkpoint", tiny_checkpoint, "--steps", "2")
+    assert cap.code == 0, cap.err
     assert sorted(p.name for p in (tmp_path / "preds").iterdir()) == ["m0.png", "m1.png"]
     assert "completed 2 map(s)" in cap.err
 
 
-def test_cli_complete_palette_mismatch_and_bad_checkpoint_exit_1(tiny_checkpoint, tmp_path, capsys):
+def test_cli_complete_palette_mismatch_and_bad_checkpoint_exit_1(tiny_checkpoint, tmp_path, cli):
     other = load_palette("semexp")
     src = tmp_path / "semexp.png"
     labels = np.ones((12, 12), np.int16)
     labels[:, :3] = CATEGORY_BASE + 1
     write_label_map(src, labels, other)
     assert other.label_colors()[CATEGORY_BASE + 1].tolist() != PAL.label_colors()[CATEGORY_BASE + 1].tolist()
-    code, cap = _run(["complete", str(src), "--out", str(tmp_path / "o.png"), "--checkpoint", str(tiny_checkpoint)], capsys)
-    assert code == 1 and "Traceback" not in cap.err and "palette" in cap.err
-    code, cap = _run(["complete", str(src), "--out", str(tmp_path / "o.png"), "--checkpoint", str(tmp_path)], capsys)
-    assert code == 1 and "Traceback" not in cap.err and "checkpoint" in cap.err
+    code, _, err = cli("complete", src, "--out", tmp_path / "o.png", "--checkpoint", tiny_checkpoint)
+    assert code == 1 and "palette" in err
+    code, _, err = cli("complete", src, "--out", tmp_path / "o.png", "--checkpoint", tmp_path)
+    assert code == 1 and "checkpoint" in err
 
 
 def test_content_crop_is_a_square_around_the_observations():

@@ -6,12 +6,24 @@ import numpy as np
 import pytest
 import torch
 
-from plmd_cli.cli.app import main
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import read_jsonl, sha256_file
-from plmd_cli.data.synthetic import SyntheticConfig, synthetic_house, synthetic_pair, write_dataset
-from plmd_cli.data.torch_dataset import LabelMapPairs, read_dataset_info
-from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, load_palette, read_label_map
+from plmd_cli.data.store import open_dataset
+from plmd_cli.data.synthetic import (
+    SyntheticConfig,
+    synthetic_house,
+    synthetic_pair,
+    write_dataset,
+)
+from plmd_cli.data.torch_dataset import LabelMapPairs
+from plmd_cli.labelmap import (
+    CATEGORY_BASE,
+    FREE,
+    OBSTACLE,
+    UNKNOWN,
+    load_palette,
+    read_label_map,
+)
 
 PAL = load_palette("plmd")
 
@@ -30,7 +42,7 @@ def test_synthetic_maps_are_seeded_and_house_like():
 def test_written_dataset_follows_the_format(tmp_path):
     root = write_dataset(tmp_path / "ds", scenes=3, pairs_per_scene=2, cfg=SyntheticConfig(resolution=16), seed=1)
     again = write_dataset(tmp_path / "ds2", scenes=3, pairs_per_scene=2, cfg=SyntheticConfig(resolution=16), seed=1)
-    info = read_dataset_info(root, "plmd")
+    info = open_dataset(root, palette="plmd").meta
     assert info["counts"]["train"] + info["counts"]["val"] == 6 and info["resolution"] == 16
     recs = read_jsonl(root / "manifest.jsonl")
     assert info["manifest_sha256"] == sha256_file(root / "manifest.jsonl")
@@ -58,64 +70,68 @@ def test_torch_dataset_items(tiny_dataset):
 
 def test_dataset_mismatches_are_plmd_errors(tiny_dataset, tmp_path):
     with pytest.raises(PlmdError, match="palette"):
-        read_dataset_info(tiny_dataset, "semexp")
+        open_dataset(tiny_dataset, palette="semexp")
     bad = tmp_path / "bad"
     bad.mkdir()
     with pytest.raises(PlmdError, match="dataset.json"):
-        read_dataset_info(bad)
+        open_dataset(bad)
     info = json.loads((tiny_dataset / "dataset.json").read_text())
     (bad / "dataset.json").write_text(json.dumps({**info, "format_version": 99}))
     with pytest.raises(PlmdError, match="version"):
-        read_dataset_info(bad)
+        open_dataset(bad)
     (bad / "dataset.json").write_text(json.dumps({**info, "palette_sha256": "f" * 64}))
     with pytest.raises(PlmdError, match="sha256"):
-        read_dataset_info(bad)
+        open_dataset(bad)
 
 
-def _run(argv, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    return e.value.code, capsys.readouterr()
 
 
-def test_cli_train_then_resume_and_errors(tiny_dataset, tmp_path, capsys):
+def test_cli_train_then_resume_and_errors(tiny_dataset, tmp_path, cli):
     out = tmp_path / "ck"
     args = ["train", "--data", str(tiny_dataset), "--out", str(out), "--arch", "tiny", "--T", "10",
             "--batch-size", "2", "--val-steps", "2", "--json"]
-    code, cap = _run(args + ["--steps", "2"], capsys)
-    assert code in (0, None), cap.err
+    cap = cli(*args + ["--steps", "2"])
+    code = cap.code
+    assert code == 0, cap.err
     res = json.loads(cap.out)
     assert res["stages"]["obstacle"]["steps_done"] == 2 and res["stages"]["semantic"]["done"]
-    code, cap = _run(args + ["--steps", "3", "--resume"], capsys)
-    assert code in (0, None), cap.err
+    cap = cli(*args + ["--steps", "3", "--resume"])
+    code = cap.code
+    assert code == 0, cap.err
     stages = json.loads(cap.out)["stages"]
     assert stages["semantic"]["steps_done"] == 3 and stages["obstacle"]["steps_done"] == 2  # G_phi stays frozen
     for bad in (["--variant", "nope"], ["--stage", "nope"], ["--variant", "ir-sde", "--stage", "obstacle"],
                 ["--device", "cuda:7"] if not torch.cuda.is_available() else ["--variant", "nope"]):
-        code, cap = _run(args[:-1] + ["--steps", "1", "--out", str(tmp_path / "x")] + bad, capsys)
+        cap = cli(*args[:-1] + ["--steps", "1", "--out", str(tmp_path / "x")] + bad)
+        code = cap.code
         assert code == 1 and "Traceback" not in cap.err, (bad, cap.err)
-    code, cap = _run(["train", "--data", str(tmp_path), "--out", str(tmp_path / "y")], capsys)
+    cap = cli("train", "--data", tmp_path, "--out", tmp_path / "y")
+    code = cap.code
     assert code == 1 and "dataset.json" in cap.err
     # Resuming into a folder trained with another configuration is refused.
-    code, cap = _run(args[:-1] + ["--steps", "4", "--resume", "--fusion", "cnn"], capsys)
+    cap = cli(*args[:-1] + ["--steps", "4", "--resume", "--fusion", "cnn"])
+    code = cap.code
     assert code == 1 and "configuration" in cap.err
 
 
-def test_cli_train_config_file_with_flag_override(tiny_dataset, tmp_path, capsys):
+def test_cli_train_config_file_with_flag_override(tiny_dataset, tmp_path, cli):
     toml = tmp_path / "train.toml"
     toml.write_text(f'[train]\ndata = "{tiny_dataset}"\nout = "{tmp_path / "ck"}"\narch = "tiny"\nT = 10\n'
                     'steps = 5\nbatch_size = 2\nval_steps = 2\nvariant = "ir-sde"\n')
-    code, cap = _run(["train", "--config", str(toml), "--steps", "2", "--json"], capsys)
-    assert code in (0, None), cap.err
+    cap = cli("train", "--config", toml, "--steps", "2", "--json")
+    code = cap.code
+    assert code == 0, cap.err
     res = json.loads(cap.out)
     assert res["variant"] == "ir-sde" and res["stages"]["semantic"]["steps_done"] == 2  # the flag won
     saved = json.loads((tmp_path / "ck" / "config.json").read_text())
-    assert saved["training"]["train_config"]["T"] == 10 and saved["model"]["arch"] == "tiny"
+    assert saved["training"]["train_config"]["model"]["T"] == 10 and saved["model"]["arch"] == "tiny"
     toml.write_text('steps = "many"\n')
-    code, cap = _run(["train", "--config", str(toml)], capsys)
+    cap = cli("train", "--config", toml)
+    code = cap.code
     assert code == 1 and "steps" in cap.err
     toml.write_text('stepz = 3\n')
-    code, cap = _run(["train", "--config", str(toml)], capsys)
+    cap = cli("train", "--config", toml)
+    code = cap.code
     assert code == 1 and "stepz" in cap.err
 
 

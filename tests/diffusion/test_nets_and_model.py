@@ -7,7 +7,14 @@ import torch
 from plmd_cli.data.synthetic import SyntheticConfig, synthetic_pair
 from plmd_cli.diffusion.model import VARIANTS, Codec, ModelConfig, PlmdModel
 from plmd_cli.diffusion.nets import FUSIONS, NetConfig, UNet
-from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb, load_palette, obstacle_rgb, semantic_rgb
+from plmd_cli.labelmap import (
+    CATEGORY_BASE,
+    UNKNOWN,
+    labels_to_rgb,
+    load_palette,
+    obstacle_rgb,
+    semantic_rgb,
+)
 
 torch.set_num_threads(1)
 PAL = load_palette("plmd")

@@ -81,6 +81,20 @@ def test_optimal_reverse_state_at_t1_is_x0():
     torch.testing.assert_close(sde.optimal_reverse_state(xt, x0, mu, torch.tensor([1, 1])), x0)
 
 
+# IR-SDE's Euler-Maruyama discretisations of the reverse SDE and ODE (paper eq. 2, DESIGN.md 4).
+# plmd's sampler takes the exact posterior step instead (sde.strided_step); these stay here as the
+# reference maths the schedule is checked against.
+def reverse_sde_step(sde, x, score, t, mu, noise=None):
+    theta, sigma = sde.thetas[t].item(), sde.sigmas[t].item()
+    x = x - (theta * (mu - x) - sigma**2 * score) * sde.dt
+    return x if noise is None else x - sigma * math.sqrt(sde.dt) * noise
+
+
+def reverse_ode_step(sde, x, score, t, mu):
+    theta, sigma = sde.thetas[t].item(), sde.sigmas[t].item()
+    return x - (theta * (mu - x) - 0.5 * sigma**2 * score) * sde.dt
+
+
 def _true_score(sde, x, x0, mu, t):
     """Score of the marginal p_t(x | x0) for a single data point x0."""
     return -(x - sde.marginal_mean(x0, mu, t)) / sde.marginal_std(t) ** 2
@@ -93,7 +107,7 @@ def _ode_error(T):
     mu = torch.where(torch.rand_like(x0) < 0.5, x0, torch.ones_like(x0))
     x = mu + sde.max_sigma * torch.randn_like(x0)
     for t in range(T, 0, -1):
-        x = sde.reverse_ode_step(x, _true_score(sde, x, x0, mu, t), t, mu)
+        x = reverse_ode_step(sde, x, _true_score(sde, x, x0, mu, t), t, mu)
     return (x - x0).abs().max().item()
 
 
@@ -113,20 +127,21 @@ def test_reverse_sde_with_true_score_returns_x0_and_noise_free_step_is_mean():
     for t in range(100, 0, -1):
         score = _true_score(sde, x, x0, mu, t)
         z = torch.randn_like(x)
-        stepped = sde.reverse_sde_step(x, score, t, mu, z)
-        mean = sde.reverse_sde_step(x, score, t, mu)
+        stepped = reverse_sde_step(sde, x, score, t, mu, z)
+        mean = reverse_sde_step(sde, x, score, t, mu)
         torch.testing.assert_close(stepped - mean, -sde.sigmas[t].item() * math.sqrt(sde.dt) * z)
         x = stepped
     assert (x - x0).abs().max().item() < 0.02
 
 
-def test_score_from_noise_and_strided_deterministic_jump_with_true_noise():
+def test_noise_is_the_scaled_score_and_strided_jump_with_true_noise_is_exact():
     sde = MeanRevertingSDE(T=100)
     x0 = torch.rand(2, 3, 4, 4, dtype=torch.float64)
     mu = torch.ones_like(x0)
     noise = torch.randn_like(x0)
     xt = sde.sample_xt(x0, mu, 80, noise)
-    torch.testing.assert_close(sde.score_from_noise(noise, 80), _true_score(sde, xt, x0, mu, 80))
+    # score = -noise / sigma_bar_t (the network predicts the noise of x_t).
+    torch.testing.assert_close(-noise / sde.marginal_std(80), _true_score(sde, xt, x0, mu, 80))
     # With the exact noise, the deterministic jump lands on the same noise path at s, and at 0 on x0.
     torch.testing.assert_close(sde.strided_step(xt, noise, 80, 40, mu), sde.sample_xt(x0, mu, 40, noise))
     torch.testing.assert_close(sde.strided_step(xt, noise, 80, 0, mu), x0)

@@ -25,7 +25,7 @@ torch.set_num_threads(1)
 def _cfg(data, out, **kw):
     base = dict(arch="tiny", T=20, batch_size=2, ckpt_every=10**6, val_every=10**6, val_steps=4)
     base.update(kw)
-    return TrainConfig(data=str(data), out=str(out), **base)
+    return TrainConfig.from_flat(data=str(data), out=str(out), **base)
 
 
 def _unknown_psnr(pred, inp, target, palette):
@@ -130,7 +130,7 @@ DDP_SCRIPT = textwrap.dedent('''
             real(cfg, dist, ds, val, model, ema_model, stage, summary, start, cb)
             captured.update({k: v.detach().clone() for k, v in model.guide_net.state_dict().items()})
         tr._train_stage = spy
-        tr.train(tr.TrainConfig(data=data, out=out, arch="tiny", T=20, stage="obstacle", steps=3, batch_size=4,
+        tr.train(tr.TrainConfig.from_flat(data=data, out=out, arch="tiny", T=20, stage="obstacle", steps=3, batch_size=4,
                                 ckpt_every=10**6, val_every=10**6, device="cpu"))
         save_file(captured, os.path.join(out, f"rank{rank}.safetensors"))
         torch.distributed.destroy_process_group()

@@ -6,16 +6,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from plmd_cli.cli.app import main
-from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, load_palette, write_label_map
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return e.value.code, out, err
+from plmd_cli.labelmap import (
+    CATEGORY_BASE,
+    FREE,
+    OBSTACLE,
+    load_palette,
+    write_label_map,
+)
 
 
 def make_map(tmp_path, palette="plmd", name="pred.png"):
@@ -32,10 +29,10 @@ def make_map(tmp_path, palette="plmd", name="pred.png"):
 
 
 @pytest.mark.parametrize("palette", ["plmd", "semexp"])
-def test_json_output_ranks_candidates_in_image_pixels(tmp_path, capsys, palette):
+def test_json_output_ranks_candidates_in_image_pixels(tmp_path, cli, palette):
     path = make_map(tmp_path, palette)
     overlay = tmp_path / "overlay.png"
-    code, out, _ = run(capsys, "localize", path, "--goal", "bed", "--palette", palette, "--overlay", overlay, "--json")
+    code, out, _ = cli("localize", path, "--goal", "bed", "--palette", palette, "--overlay", overlay, "--json")
     assert code == 0
     doc = json.loads(out)
     assert doc["found"] and len(doc["candidates"]) == 2
@@ -46,17 +43,17 @@ def test_json_output_ranks_candidates_in_image_pixels(tmp_path, capsys, palette)
     assert img.shape[0] >= 512 and img.shape[2] == 3
 
 
-def test_from_and_weights_pick_the_near_cluster(tmp_path, capsys):
+def test_from_and_weights_pick_the_near_cluster(tmp_path, cli):
     path = make_map(tmp_path)
-    code, out, _ = run(capsys, "localize", path, "--goal", "bed", "--from", "10,50", "--weights", "0,0,1", "--json")
+    code, out, _ = cli("localize", path, "--goal", "bed", "--from", "10,50", "--weights", "0,0,1", "--json")
     assert code == 0
     best = json.loads(out)["candidates"][0]
     assert (best["row"], best["col"]) == (50, 10) and best["distance"] == 0.0
 
 
-def test_metres_per_pixel_adds_world_coordinates(tmp_path, capsys):
+def test_metres_per_pixel_adds_world_coordinates(tmp_path, cli):
     path = make_map(tmp_path)
-    code, out, _ = run(capsys, "localize", path, "-g", "bed", "--metres-per-pixel", "0.1", "--from", "1.05,5.05", "--json")
+    code, out, _ = cli("localize", path, "-g", "bed", "--metres-per-pixel", "0.1", "--from", "1.05,5.05", "--json")
     assert code == 0
     doc = json.loads(out)
     assert doc["reference_rc"] == pytest.approx([50.5, 10.5])
@@ -64,13 +61,13 @@ def test_metres_per_pixel_adds_world_coordinates(tmp_path, capsys):
     assert best["world_xy"] == pytest.approx([(best["col"] + 0.5) * 0.1, (best["row"] + 0.5) * 0.1])
 
 
-def test_no_cluster_is_a_normal_empty_result(tmp_path, capsys):
+def test_no_cluster_is_a_normal_empty_result(tmp_path, cli):
     path = make_map(tmp_path)
-    code, out, err = run(capsys, "localize", path, "--goal", "toilet", "--json")
+    code, out, err = cli("localize", path, "--goal", "toilet", "--json")
     assert code == 0
     doc = json.loads(out)
     assert doc["found"] is False and doc["candidates"] == []
-    code, _, err = run(capsys, "localize", path, "--goal", "toilet")
+    code, _, err = cli("localize", path, "--goal", "toilet")
     assert code == 0 and "no valid" in err
 
 
@@ -85,16 +82,16 @@ def test_no_cluster_is_a_normal_empty_result(tmp_path, capsys):
         (["--goal", "bed", "--palette", "nosuchpalette"], "palette"),
     ],
 )
-def test_bad_inputs_exit_1_with_one_clear_line(tmp_path, capsys, extra, needle):
+def test_bad_inputs_exit_1_with_one_clear_line(tmp_path, cli, extra, needle):
     path = make_map(tmp_path)
-    code, _, err = run(capsys, "localize", path, *extra)
+    code, _, err = cli("localize", path, *extra)
     assert code == 1
     assert needle in err
 
 
-def test_missing_file_and_wrong_palette_exit_1(tmp_path, capsys):
-    code, _, err = run(capsys, "localize", tmp_path / "nope.png", "--goal", "bed")
+def test_missing_file_and_wrong_palette_exit_1(tmp_path, cli):
+    code, _, err = cli("localize", tmp_path / "nope.png", "--goal", "bed")
     assert code == 1 and "nope.png" in err
     path = make_map(tmp_path, "plmd")
-    code, _, err = run(capsys, "localize", path, "--goal", "bed", "--palette", "semexp")
+    code, _, err = cli("localize", path, "--goal", "bed", "--palette", "semexp")
     assert code == 1 and "palette" in err

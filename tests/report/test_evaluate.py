@@ -6,10 +6,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from plmd_cli.cli.app import main
+from plmd_cli.data.store import open_dataset
 from plmd_cli.labelmap import FREE, UNKNOWN
-from plmd_cli.report.dataset import open_dataset
-from plmd_cli.report.evaluate import EvaluateConfig, RetrievalIndex, evaluate, evaluate_pair
+from plmd_cli.report.evaluate import (
+    EvaluateConfig,
+    RetrievalIndex,
+    evaluate,
+    evaluate_pair,
+)
 from tests.report.toydata import write_toy_dataset
 
 
@@ -18,17 +22,11 @@ def toy(tmp_path_factory):
     return write_toy_dataset(tmp_path_factory.mktemp("toy") / "data")
 
 
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as e:
-        main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return e.value.code, out, err
 
 
-def test_baselines_end_to_end(toy, tmp_path, capsys):
+def test_baselines_end_to_end(toy, tmp_path, cli):
     out = tmp_path / "run"
-    code, stdout, _ = run(capsys, "evaluate", "--data", toy, "--out", out, "--json")
+    code, stdout, _ = cli("evaluate", "--data", toy, "--out", out, "--json")
     assert code == 0
     summary = json.loads(stdout)
     doc = json.loads((out / "evaluation.json").read_text())
@@ -128,21 +126,21 @@ def test_toy_input_is_a_masked_target(toy):
         (["--checkpoint", "/nonexistent/ckpt"], "does not exist"),
     ],
 )
-def test_bad_arguments_exit_1(toy, tmp_path, capsys, args, needle):
-    code, _, err = run(capsys, "evaluate", "--data", toy, "--out", tmp_path / "r", *args)
+def test_bad_arguments_exit_1(toy, tmp_path, cli, args, needle):
+    code, _, err = cli("evaluate", "--data", toy, "--out", tmp_path / "r", *args)
     assert code == 1 and needle in err
 
 
-def test_bad_datasets_exit_1(tmp_path, capsys):
-    code, _, err = run(capsys, "evaluate", "--data", tmp_path / "missing")
+def test_bad_datasets_exit_1(tmp_path, cli):
+    code, _, err = cli("evaluate", "--data", tmp_path / "missing")
     assert code == 1 and "does not exist" in err
     (tmp_path / "empty").mkdir()
-    code, _, err = run(capsys, "evaluate", "--data", tmp_path / "empty")
+    code, _, err = cli("evaluate", "--data", tmp_path / "empty")
     assert code == 1 and "dataset.json" in err
     data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1)
     with open(data / "manifest.jsonl", "a") as f:
         f.write(json.dumps({"id": "x", "split": "val"}) + "\n")
-    code, _, err = run(capsys, "evaluate", "--data", data, "--out", tmp_path / "r")
+    code, _, err = cli("evaluate", "--data", data, "--out", tmp_path / "r")
     assert code == 1 and "does not match" in err
 
 
@@ -160,9 +158,9 @@ def tiny_checkpoint(tmp_path_factory):
     return save_checkpoint(tmp_path_factory.mktemp("ckpt") / "tiny", model, {"steps": 0})
 
 
-def test_model_variant_runs_through_the_real_completer(toy, tiny_checkpoint, tmp_path, capsys):
+def test_model_variant_runs_through_the_real_completer(toy, tiny_checkpoint, tmp_path, cli):
     out = tmp_path / "run"
-    code, stdout, _ = run(capsys, "evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", out,
+    code, stdout, _ = cli("evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", out,
                           "--variants", "plmd,free", "--steps", "2", "--json")
     assert code == 0
     doc = json.loads((out / "evaluation.json").read_text())
@@ -179,7 +177,7 @@ def test_model_variant_runs_through_the_real_completer(toy, tiny_checkpoint, tmp
     assert (pred[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
 
 
-def test_checkpoint_with_another_palette_is_rejected(tiny_checkpoint, tmp_path, capsys):
+def test_checkpoint_with_another_palette_is_rejected(tiny_checkpoint, tmp_path, cli):
     data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1, palette="semexp")
-    code, _, err = run(capsys, "evaluate", "--data", data, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "r")
+    code, _, err = cli("evaluate", "--data", data, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "r")
     assert code == 1 and "palette" in err

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from plmd_cli.core.io import append_jsonl, atomic_write_json, sha256_file
-from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, load_palette, write_label_map
+from plmd_cli.data.store import DatasetWriter, PairImages
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, load_palette
 
 
 def toy_house(res: int, rng: np.random.Generator, palette) -> np.ndarray:
@@ -41,40 +41,35 @@ def write_toy_dataset(
     palette: str = "plmd",
     with_truth: bool = True,
     seed: int = 0,
+    metres_per_pixel: float = 0.1,
 ) -> Path:
-    root = Path(root)
+    """A dataset folder written through the store: toy houses whose targets miss the far edge."""
     pal = load_palette(palette)
     rng = np.random.default_rng(seed)
-    manifest = root / "manifest.jsonl"
-    counts = {"train": 0, "val": 0, "scenes_train": scenes_train, "scenes_val": scenes_val}
+    writer = DatasetWriter(root, {"toy": True, "seed": seed}, pal)
+    writer.open()
+    units, scene_split = [], {}
     for s in range(scenes_train + scenes_val):
         split = "train" if s < scenes_train else "val"
         truth = toy_house(res, rng, pal)
         target = truth.copy()
         target[:, res - 4 :] = UNKNOWN  # the explorer never reached the far edge
+        unit, records = f"h{s:04d}_e00", []
         for k in range(pairs_per_scene):
             observed = np.zeros((res, res), bool)
             cut = int(rng.integers(res // 4, res // 2)) + k * 3
             observed[:, :cut] = True
             inp = np.where(observed, target, UNKNOWN).astype(np.int16)
-            pid = f"h{s:04d}_e00_t{25 * (k + 1):04d}_a0"
-            files = {"input": inp, "target": target}
-            if with_truth:
-                files["truth"] = truth
+            pid = f"{unit}_t{25 * (k + 1):04d}_a0"
             rec = {"id": pid, "split": split, "scene": f"house_{s:04d}", "episode": 0, "step": 25 * (k + 1),
-                   "aug": 0, "observed_fraction": float((inp != UNKNOWN).mean()), "sha256": {}}
-            for key, labels in files.items():
-                rel = f"pairs/{pid}_{key}.png"
-                write_label_map(root / rel, labels, pal)
-                rec[key] = rel
-                rec["sha256"][key] = sha256_file(root / rel)
-            append_jsonl(manifest, rec)
-            counts[split] += 1
-    info = {"format": "plmd-dataset", "format_version": 1, "palette": pal.name, "palette_sha256": pal.sha256,
-            "resolution": res, "metres_per_pixel": 0.1, "config": {"toy": True, "seed": seed}, "counts": counts,
-            "manifest_sha256": sha256_file(manifest)}
-    atomic_write_json(root / "dataset.json", info)
-    return root
+                   "aug": 0, "observed_fraction": float((inp != UNKNOWN).mean()), "metres_per_pixel": metres_per_pixel}
+            rec.update(writer.write_pair(pid, PairImages(inp, target, truth if with_truth else None)))
+            records.append(rec)
+        writer.finish_unit(unit, records)
+        units.append(unit)
+        scene_split[f"house_{s:04d}"] = split
+    writer.finalize(units, scene_split, res)
+    return Path(root)
 
 
 if __name__ == "__main__":  # pragma: no cover - handy for making docs examples by hand

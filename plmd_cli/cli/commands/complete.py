@@ -33,20 +33,12 @@ def register(app: typer.Typer) -> None:
         json_output: JsonOpt = False,
     ) -> None:
         """Fill the unknown cells of partial label maps; observed cells are kept exactly."""
-        import torch
-
         from plmd_cli.diffusion.complete import Completer
         from plmd_cli.labelmap import labels_to_tensor, read_label_map, write_label_map, write_map_tensor
         from plmd_cli.labelmap.io import TENSOR_SUFFIXES
 
-        if sampler not in ("sde", "ode"):
-            raise PlmdError(f"--sampler must be sde or ode, got {sampler!r}.")
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
-        if crop not in ("auto", "content", "none"):
-            raise PlmdError(f"--crop must be auto, content or none, got {crop!r}.")
-        if not 0 <= margin <= 4:
-            raise PlmdError(f"--margin must lie in [0, 4], got {margin}.")
         completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin)
         pal = completer.palette
         stages = completer.config.get("training", {}).get("stages", {})
@@ -70,7 +62,6 @@ def register(app: typer.Typer) -> None:
             inputs, outputs, vectors = [src], [out], [vector]
         maps = [read_label_map(p, pal, snap=snap) for p in inputs]
 
-        torch.manual_seed(seed)
         t0 = time.perf_counter()
         with progress("completing", len(maps), disable=len(maps) == 1) as advance:
             # Noise is seeded per map position, so results do not depend on --batch-size.

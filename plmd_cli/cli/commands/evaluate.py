@@ -52,8 +52,6 @@ def register(app: typer.Typer) -> None:
 
         if metres_per_pixel is not None and not metres_per_pixel > 0:
             raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
-        if sampler not in ("sde", "ode"):
-            raise PlmdError(f"--sampler must be sde or ode, got '{sampler}'.")
         if checkpoint is not None and not checkpoint.exists():
             raise PlmdError(f"checkpoint {checkpoint} does not exist; train one with plmd train.")
         cfg = EvaluateConfig(

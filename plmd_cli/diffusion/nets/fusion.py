@@ -17,7 +17,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-FUSIONS = ("spade", "cnn", "attention")
+from plmd_cli.diffusion.config import FUSIONS
 
 
 def _resize_guide(g: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:

@@ -11,48 +11,12 @@ untrained network close to the identity path and training stable.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from plmd_cli.diffusion.nets.fusion import FUSIONS, make_fusion
-
-
-@dataclass(frozen=True)
-class NetConfig:
-    in_channels: int = 3
-    base: int = 16
-    mults: tuple[int, ...] = (1, 2, 2)
-    blocks: int = 1  # residual blocks per level
-    mid_blocks: int = 1
-    guide_channels: int = 0  # 0 = unconditional on any guide
-    fusion: str = "spade"
-    fusion_hidden: int = 16
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["mults"] = list(self.mults)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "NetConfig":
-        d = dict(d)
-        d["mults"] = tuple(d["mults"])
-        return cls(**d)
-
-
-# Named sizes, counted with benchmarks/complete.py (multiply-accumulates of both networks per
-# lockstep step). `small` is the CPU default: 1.09 GMACs at 128 px, about 3 s per T = 100
-# completion on 2 laptop-class cores. `paper` is sized like the paper's nets: 32 GMACs per step
-# at 256 px, near the 34.5 G the paper reports per step.
-ARCHITECTURES: dict[str, dict] = {
-    "tiny": {"base": 8, "mults": (1, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
-    "small": {"base": 16, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
-    "medium": {"base": 32, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 16},
-    "paper": {"base": 32, "mults": (1, 2, 2, 4), "blocks": 2, "mid_blocks": 1, "fusion_hidden": 32},
-}
+from plmd_cli.diffusion.config import ARCHITECTURES, FUSIONS, NetConfig  # noqa: F401 - ARCHITECTURES re-exported by nets
+from plmd_cli.diffusion.nets.fusion import make_fusion
 
 
 def timestep_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:

@@ -1,0 +1,204 @@
+"""Every setting of the diffusion package as frozen dataclasses and named tables; no torch here.
+
+The CLI reads its defaults from these classes (so `plmd --help` does not import torch), and a
+checkpoint's config.json holds `ModelConfig.to_dict()`, from which the model is rebuilt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.data.store import SUPERVISIONS
+
+SCHEDULES = ("cosine", "linear", "constant")
+FUSIONS = ("spade", "cnn", "attention")
+PREDICTIONS = ("x0", "noise")
+STAGES = ("obstacle", "semantic", "all")
+SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
+CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
+
+
+def check_choice(option: str, value, allowed) -> None:
+    """The one check of a setting with a fixed set of values; `option` as the CLI spells it."""
+    if value not in allowed:
+        raise PlmdError(f"--{option} must be one of {', '.join(map(str, allowed))}, got {value!r}.")
+
+@dataclass(frozen=True)
+class NetConfig:
+    in_channels: int = 3
+    base: int = 16
+    mults: tuple[int, ...] = (1, 2, 2)
+    blocks: int = 1  # residual blocks per level
+    mid_blocks: int = 1
+    guide_channels: int = 0  # 0 = unconditional on any guide
+    fusion: str = "spade"
+    fusion_hidden: int = 16
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["mults"] = list(self.mults)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "NetConfig":
+        d = dict(d)
+        d["mults"] = tuple(d["mults"])
+        return cls(**d)
+
+
+# Named sizes, counted with benchmarks/complete.py (multiply-accumulates of both networks per
+# lockstep step). `small` is the CPU default: 1.09 GMACs at 128 px, about 3 s per T = 100
+# completion on 2 laptop-class cores. `paper` is sized like the paper's nets: 32 GMACs per step
+# at 256 px, near the 34.5 G the paper reports per step.
+ARCHITECTURES: dict[str, dict] = {
+    "tiny": {"base": 8, "mults": (1, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
+    "small": {"base": 16, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
+    "medium": {"base": 32, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 16},
+    "paper": {"base": 32, "mults": (1, 2, 2, 4), "blocks": 2, "mid_blocks": 1, "fusion_hidden": 32},
+}
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    main: str  # "semantic" | "combined"
+    guide: str | None  # "obstacle" | "gray" | None
+
+
+VARIANTS: dict[str, VariantSpec] = {
+    "plmd": VariantSpec(main="semantic", guide="obstacle"),
+    "ir-sde": VariantSpec(main="combined", guide=None),
+    "no-obstacle": VariantSpec(main="semantic", guide=None),
+    "strdiffusion": VariantSpec(main="combined", guide="gray"),
+}
+CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    variant: str = "plmd"
+    arch: str = "small"
+    fusion: str = "spade"
+    resolution: int = 128
+    T: int = 100
+    max_sigma: float = 30 / 255
+    schedule: str = "cosine"
+    eps: float = 0.005
+    # What the UNet outputs before it becomes a noise estimate (see Denoiser): "x0" (default) or
+    # "noise" (IR-SDE's raw parameterisation).
+    prediction: str = "x0"
+
+    def validate(self) -> "ModelConfig":
+        """Every field checked; resolution 0 (a TrainConfig's "the dataset's") passes until resolved."""
+        if self.variant not in VARIANTS:
+            raise PlmdError(f"unknown variant '{self.variant}'; choose one of {', '.join(VARIANTS)}.")
+        if self.arch not in ARCHITECTURES:
+            raise PlmdError(f"unknown architecture '{self.arch}'; choose one of {', '.join(ARCHITECTURES)}.")
+        if self.fusion not in FUSIONS:
+            raise PlmdError(f"unknown fusion '{self.fusion}'; choose one of {', '.join(FUSIONS)}.")
+        if self.schedule not in SCHEDULES:
+            raise PlmdError(f"unknown schedule '{self.schedule}'; choose one of {', '.join(SCHEDULES)}.")
+        factor = 2 ** (len(ARCHITECTURES[self.arch]["mults"]) - 1)
+        if self.resolution != 0 and (self.resolution < factor or self.resolution % factor):
+            raise PlmdError(f"--resolution {self.resolution} must be a positive multiple of {factor} for arch '{self.arch}'.")
+        if self.T < 1:
+            raise PlmdError("T must be at least 1.")
+        if self.prediction not in PREDICTIONS:
+            raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
+        return self
+
+    @property
+    def spec(self) -> VariantSpec:
+        return VARIANTS[self.variant]
+
+    def guide_net_config(self) -> NetConfig | None:
+        if self.spec.guide is None:
+            return None
+        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0, **ARCHITECTURES[self.arch])
+
+    def main_net_config(self) -> NetConfig:
+        g = CHANNELS[self.spec.guide] if self.spec.guide else 0
+        return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion,
+                         **ARCHITECTURES[self.arch])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# Settings each with one allowed set of values, checked by TrainConfig.validate.
+CHOICES = {
+    "stage": STAGES,
+    "guide_state": ("model", "marginal"),
+    "supervision": SUPERVISIONS,
+    "loss_weight": ("x0", "uniform"),
+    "loss": ("l2", "l1"),
+}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything `plmd train` needs; the network and SDE settings are the nested ModelConfig
+    (whose `resolution` 0 means the dataset's). `TrainConfig.from_flat` takes both kinds of
+    setting by name, as the CLI and TOML files give them."""
+
+    data: str
+    out: str
+    model: ModelConfig = field(default_factory=lambda: ModelConfig(resolution=0))
+    stage: str = "all"
+    steps: int = 2000  # per stage
+    batch_size: int = 8  # global, over all DDP ranks
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.99)
+    ema_decay: float = 0.999
+    grad_clip: float = 1.0
+    guide_state: str = "model"
+    supervision: str = "target"  # "target" (paper: the map at step F) | "truth" (see torch_dataset)
+    loss_weight: str = "x0"  # "x0" | "uniform" (see ml_loss)
+    loss: str = "l2"  # "l2" | "l1" (IR-SDE's; see the module docstring)
+    augment: bool = True
+    amp: bool = True  # CUDA only; ignored on CPU
+    device: str = "auto"
+    seed: int = 0
+    ckpt_every: int = 500
+    val_every: int = 500
+    val_pairs: int = 4
+    val_steps: int = 25  # sampling steps for the validation PSNR
+    resume: bool = False
+    max_bad_steps: int = 20  # consecutive non-finite steps before giving up
+
+    @classmethod
+    def flat_defaults(cls) -> dict:
+        """{setting: default} over TrainConfig and its ModelConfig, as from_flat takes them."""
+        from plmd_cli.core.config import defaults_of
+
+        train = defaults_of(cls)
+        return {**asdict(train.pop("model")), **train}
+
+    @classmethod
+    def from_flat(cls, **settings) -> "TrainConfig":
+        """TrainConfig(data=..., arch=..., lr=...): ModelConfig fields are routed to `model`."""
+        model_keys = {f.name for f in fields(ModelConfig)}
+        model = {k: settings.pop(k) for k in list(settings) if k in model_keys}
+        if "betas" in settings:
+            settings["betas"] = tuple(settings["betas"])
+        return cls(model=ModelConfig(**{"resolution": 0, **model}), **settings)
+
+    def validate(self) -> "TrainConfig":
+        for name, allowed in CHOICES.items():
+            check_choice(name.replace("_", "-"), getattr(self, name), allowed)
+        if self.steps < 1 or self.batch_size < 1:
+            raise PlmdError("--steps and --batch-size must be at least 1.")
+        self.model.validate()
+        return self
+
+    def model_config(self, resolution: int) -> ModelConfig:
+        """The model settings at the training resolution (the dataset's unless one was given)."""
+        return replace(self.model, resolution=self.model.resolution or resolution).validate()
+
+    def stages(self) -> list[str]:
+        """The stages this run trains, in order (variants without a guide have only the main one)."""
+        if VARIANTS[self.model.variant].guide is None:
+            if self.stage == "obstacle":
+                raise PlmdError(f"variant '{self.model.variant}' has no obstacle/guide network; use --stage semantic or all.")
+            return ["semantic"]
+        return ["obstacle", "semantic"] if self.stage == "all" else [self.stage]
