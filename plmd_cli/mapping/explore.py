@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from plmd_cli.mapping.disc import stamp_disc
 from plmd_cli.mapping.frontier import fill_small_holes, frontier_mask
 from plmd_cli.mapping.mapper import SemanticMapper
 from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, action_towards, known_window
@@ -138,32 +139,16 @@ class FrontierExplorer:
         if goal != self.goal:
             self._goal_age = 0
             if goal is not None:
-                self._stamp(self.goal_history, goal, self.config.revisit_radius_m, 1.0)
+                stamp_disc(self.goal_history, goal, self._cells(self.config.revisit_radius_m), 1.0, add=True)
         self.goal = goal
 
-    def _stamp(self, grid: np.ndarray, rc: tuple[int, int], radius_m: float, value) -> None:
-        r, c = rc
-        rad = int(round(radius_m / self.mapper.grid.resolution_m))
-        h, w = grid.shape
-        r0, r1, c0, c1 = max(0, r - rad), min(h, r + rad + 1), max(0, c - rad), min(w, c + rad + 1)
-        if r0 < r1 and c0 < c1:
-            yy, xx = np.ogrid[r0 - r : r1 - r, c0 - c : c1 - c]
-            disc = (yy * yy + xx * xx) <= rad * rad
-            if grid.dtype == bool:
-                grid[r0:r1, c0:c1] |= disc
-            else:
-                grid[r0:r1, c0:c1] += value * disc
+    def _cells(self, metres: float) -> int:
+        return int(round(metres / self.mapper.grid.resolution_m))
 
     def _retire_goal(self, radius_m: float) -> None:
         if self.goal is None:
             return
-        r, c = self.goal
-        rad = int(round(radius_m / self.mapper.grid.resolution_m))
-        h, w = self.retired.shape
-        r0, r1, c0, c1 = max(0, r - rad), min(h, r + rad + 1), max(0, c - rad), min(w, c + rad + 1)
-        if r0 < r1 and c0 < c1:
-            yy, xx = np.ogrid[r0 - r : r1 - r, c0 - c : c1 - c]
-            self.retired[r0:r1, c0:c1] |= (yy * yy + xx * xx) <= rad * rad
+        stamp_disc(self.retired, self.goal, self._cells(radius_m))
         self.goal = None
         self._goal_age = 0
 

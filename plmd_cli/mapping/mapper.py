@@ -16,7 +16,7 @@ Exploration"), vectorised with numpy:
 5. element-wise max fusion with the running map (once seen, an obstacle stays).
 
 The map lives on a fixed `GridSpec` in world coordinates, so a map built in a scene lines up with
-the scene's own top-down labels. `grid_centered_on` gives SemExp's agent-centred 24 m map instead.
+the scene's own top-down labels.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from plmd_cli.core.grid import GridSpec
-from plmd_cli.world.types import Observation, Pose, SensorSpec
+from plmd_cli.mapping.disc import stamp_disc
+from plmd_cli.world.types import AgentSpec, Observation, Pose, SensorSpec
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ class MapperConfig:
     # paint wall and furniture cells as free space.
     explored_max_m: float | None = None  # default: obstacle_max_m
     category_min_points: int = 3  # SemExp cat_pred_threshold is 5 on 160x120 frames; 3 keeps cups
-    agent_radius_m: float = 0.18  # the agent's footprint is explored free space
+    agent_radius_m: float = AgentSpec().radius_m  # the agent's footprint is explored free space
     # A depth hit lies on the surface of what it hit; push it 1 cm further along the ray so that a
     # surface lying exactly on a cell border lands in the obstacle's cell, not the free one before it.
     surface_push_m: float = 0.01
@@ -53,12 +54,6 @@ class MapperConfig:
     fill_floor_gaps: bool = True
     floor_max_m: float = 0.1  # a point this low counts as floor
     floor_gap_max_m: float = 1.0  # never bridge larger gaps (occlusion edges, doorways)
-
-
-def grid_centered_on(pose: Pose, size_cells: int = 480, resolution_m: float = 0.05) -> GridSpec:
-    """SemExp's convention: a square map with the agent's start in the centre."""
-    half = size_cells * resolution_m / 2.0
-    return GridSpec(size_cells, size_cells, resolution_m, pose.x - half, pose.y - half)
 
 
 def camera_points(depth: np.ndarray, sensor: SensorSpec, elevation: float) -> tuple[np.ndarray, np.ndarray]:
@@ -113,21 +108,21 @@ class SemanticMapper:
         self.pose: Pose | None = None
         self.steps = 0
 
-    # channel indices
+    # channel indices into map_tensor (not label values: plmd_cli.labelmap.OBSTACLE is one)
     @property
-    def OBSTACLE(self) -> int:
+    def OBSTACLE_CHANNEL(self) -> int:
         return self.n
 
     @property
-    def EXPLORED(self) -> int:
+    def EXPLORED_CHANNEL(self) -> int:
         return self.n + 1
 
     @property
-    def CURRENT(self) -> int:
+    def CURRENT_CHANNEL(self) -> int:
         return self.n + 2
 
     @property
-    def PAST(self) -> int:
+    def PAST_CHANNEL(self) -> int:
         return self.n + 3
 
     def reset(self, pose: Pose) -> None:
@@ -172,8 +167,8 @@ class SemanticMapper:
         obstacle = np.bincount(cell[band], minlength=ncell) >= cfg.obstacle_min_points
         m = self.map_tensor
         hw = self.grid.shape
-        np.maximum(m[self.EXPLORED], explored.reshape(hw), out=m[self.EXPLORED])
-        np.maximum(m[self.OBSTACLE], obstacle.reshape(hw), out=m[self.OBSTACLE])
+        np.maximum(m[self.EXPLORED_CHANNEL], explored.reshape(hw), out=m[self.EXPLORED_CHANNEL])
+        np.maximum(m[self.OBSTACLE_CHANNEL], obstacle.reshape(hw), out=m[self.OBSTACLE_CHANNEL])
 
         if self.n and self._lut.size:
             sem = obs.semantic.reshape(-1)[pix[band]].astype(np.int64)
@@ -221,30 +216,20 @@ class SemanticMapper:
         m = self.map_tensor
         r, c = self.grid.world_to_cell(pose.x, pose.y)
         rad = max(1, int(round(self.config.agent_radius_m / self.grid.resolution_m)))
-        r0, r1 = max(0, r - rad), min(self.grid.height, r + rad + 1)
-        c0, c1 = max(0, c - rad), min(self.grid.width, c + rad + 1)
-        m[self.CURRENT] = 0.0
-        if r0 >= r1 or c0 >= c1:
-            return
-        rr, cc = np.ogrid[r0:r1, c0:c1]
-        disc = (rr - r) ** 2 + (cc - c) ** 2 <= rad * rad
-        m[self.CURRENT, r0:r1, c0:c1][disc] = 1.0
-        m[self.EXPLORED, r0:r1, c0:c1][disc] = 1.0
+        m[self.CURRENT_CHANNEL] = 0.0
+        stamp_disc(m[self.CURRENT_CHANNEL], (r, c), rad, 1.0)
+        stamp_disc(m[self.EXPLORED_CHANNEL], (r, c), rad, 1.0)
         if self.grid.in_bounds(r, c):
-            m[self.PAST, r, c] = 1.0
+            m[self.PAST_CHANNEL, r, c] = 1.0
 
     # read-outs ----------------------------------------------------------------------------
     @property
     def obstacle(self) -> np.ndarray:
-        return self.map_tensor[self.OBSTACLE] > 0.5
+        return self.map_tensor[self.OBSTACLE_CHANNEL] > 0.5
 
     @property
     def explored(self) -> np.ndarray:
-        return self.map_tensor[self.EXPLORED] > 0.5
-
-    def agent_cell(self) -> tuple[int, int]:
-        assert self.pose is not None, "call reset() first"
-        return self.grid.world_to_cell(self.pose.x, self.pose.y)
+        return self.map_tensor[self.EXPLORED_CHANNEL] > 0.5
 
     def labels(self) -> np.ndarray:
         """The label grid (0 unknown, 1 free, 2 obstacle, 3+k category k)."""

@@ -18,6 +18,7 @@ import numpy as np
 import skfmm
 from scipy import ndimage
 
+from plmd_cli.mapping.disc import disk
 from plmd_cli.world.types import Action
 
 
@@ -30,12 +31,6 @@ class PlannerConfig:
     lookahead_cells: int = 12
     window_margin_cells: int = 20
     goal_reached_cells: float = 2.0
-
-
-def disk(radius: int) -> np.ndarray:
-    r = int(radius)
-    yy, xx = np.ogrid[-r : r + 1, -r : r + 1]
-    return (yy * yy + xx * xx) <= r * r
 
 
 @dataclass

@@ -3,7 +3,7 @@
 Frames follow plmd_cli.world.types: heading 0 looks along +x, counter-clockwise positive; camera
 elevation positive looks up. Depth is z-depth (distance along the optical axis, as a depth
 camera reports), 0 outside [min_depth, max_depth]. RGB is the hit surface's procedural texture
-(per-instance patterns, see scene.make_textures) under fixed directional light plus a headlight.
+(per-instance patterns, see mesh.make_textures) under fixed directional light plus a headlight.
 
 Motion is checked against scene.navigable (which already accounts for the agent radius). A blocked
 move_forward first goes as far as it can along the heading, then slides along whichever axis
@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.world.scene import STRUCTURE_MATERIALS, TEXTURE_SIZE, Scene
+from plmd_cli.world.mesh import STRUCTURE_MATERIALS, TEXTURE_SIZE
+from plmd_cli.world.scene import Scene
 from plmd_cli.world.types import Action, AgentSpec, Observation, Pose, SensorSpec
 
 _N_STRUCT = len(STRUCTURE_MATERIALS)

@@ -66,8 +66,6 @@ KINDS: dict[str, Kind] = {
     ]
 }
 
-SMALL_KINDS = ("book", "clock", "vase", "cup", "bottle")
-
 # Which small objects stand on which surface (weights), by how homes are usually dressed.
 SURFACE_DRESSING: dict[str, dict[str, float]] = {
     "dining_table": {"vase": 2, "cup": 2, "bottle": 1},

@@ -1,8 +1,8 @@
 """Scene: a triangle mesh with per-face instance labels, an instance table, and a navigable grid.
 
 Everything downstream (simulator, mapping ground truth, episodes, navigation metrics) uses this
-type. Sources: a procedural house (`scene_from_house`), a mesh file or a top-down semantic map
-(`plmd_cli.world.sources`), all through `load_scene(path)`.
+type. Sources (a procedural house, a mesh file, a top-down semantic map) build one in
+`plmd_cli.world.sources`, all through `load_scene(path)`.
 
 Geometry analysis is generic (works for any mesh): the triangles are sampled every 2.5 cm and the
 samples rasterised on the 5 cm grid:
@@ -12,6 +12,8 @@ samples rasterised on the 5 cm grid:
   down (a ceiling's underside is not an obstacle), up to 3 m;
 - navigable = floor cells whose distance to the nearest moving-obstacle cell is at least the agent
   radius (plus half a cell), restricted to the largest 4-connected component.
+On top of that: the top-down label grid, the view points of each categorised instance, and
+geodesic distances (scikit-fmm) over the navigable cells.
 """
 
 from __future__ import annotations
@@ -19,14 +21,15 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.grid import GridSpec
-from plmd_cli.world.types import Pose, SensorSpec
+from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN
+from plmd_cli.world.mesh import sample_edges, sample_triangles
+from plmd_cli.world.types import AgentSpec, Pose, SensorSpec
 
 RES_M = 0.05
 MARGIN_M = 0.5
@@ -34,9 +37,6 @@ FLOOR_TOL_M = 0.10
 BODY_MIN_M, BODY_MAX_M = 0.10, 1.50
 MAP_MAX_M = 3.0
 VIEW_RADIUS_M = 1.0
-TEXTURE_SIZE = 32
-
-STRUCTURE_MATERIALS = ("wall", "floor_wood", "floor_tile", "ceiling", "floor_carpet")
 
 
 @dataclass
@@ -64,135 +64,6 @@ class Instance:
         }
 
 
-# ---------------------------------------------------------------- mesh building
-
-
-_UNIT_BOX_TRIS = np.array(
-    [
-        [0, 2, 1], [0, 3, 2],  # bottom z0 (faces down)
-        [4, 5, 6], [4, 6, 7],  # top z1
-        [0, 1, 5], [0, 5, 4],  # y0
-        [2, 3, 7], [2, 7, 6],  # y1
-        [1, 2, 6], [1, 6, 5],  # x1
-        [3, 0, 4], [3, 4, 7],  # x0
-    ]
-)
-
-
-def box_triangles(box, yaw: float = 0.0, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """(12, 3, 3) triangles of an axis-aligned local box (x0, y0, z0, x1, y1, z1), rotated by yaw about z."""
-    x0, y0, z0, x1, y1, z1 = box
-    corners = np.array(
-        [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0], [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]],
-        dtype=np.float64,
-    )
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    corners = corners @ rot.T + np.asarray(offset, dtype=np.float64)
-    return corners[_UNIT_BOX_TRIS]
-
-
-class MeshBuilder:
-    """Collects triangles with per-face instance id, material and texture-frame yaw."""
-
-    def __init__(self) -> None:
-        self.tris: list[np.ndarray] = []
-        self.inst: list[np.ndarray] = []
-        self.mat: list[np.ndarray] = []
-        self.yaw: list[np.ndarray] = []
-
-    def add(self, tris: np.ndarray, instance: int, material: int, yaw: float = 0.0) -> None:
-        n = len(tris)
-        self.tris.append(np.asarray(tris, dtype=np.float64))
-        self.inst.append(np.full(n, instance, np.int32))
-        self.mat.append(np.full(n, material, np.int32))
-        self.yaw.append(np.full(n, yaw, np.float64))
-
-    def add_box(self, box, instance: int, material: int, yaw: float = 0.0, offset=(0.0, 0.0, 0.0)) -> None:
-        self.add(box_triangles(box, yaw, offset), instance, material, yaw)
-
-    def add_quad(self, corners, instance: int, material: int) -> None:
-        c = np.asarray(corners, dtype=np.float64)
-        self.add(np.stack([c[[0, 1, 2]], c[[0, 2, 3]]]), instance, material)
-
-    def arrays(self):
-        return (np.concatenate(self.tris), np.concatenate(self.inst), np.concatenate(self.mat), np.concatenate(self.yaw))
-
-
-def make_textures(n_instances: int, seed: int) -> np.ndarray:
-    """(len(STRUCTURE_MATERIALS) + n_instances, 32, 32, 3) uint8 texture atlas.
-
-    Structure materials are low-contrast; each instance gets its own random block pattern over a
-    random base colour, so keypoints (ORB/SIFT) on one instance do not match another.
-    """
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7E47]))
-    n_struct = len(STRUCTURE_MATERIALS)
-    tex = np.zeros((n_struct + n_instances, TEXTURE_SIZE, TEXTURE_SIZE, 3), np.float32)
-    base = {"wall": (215, 210, 198), "floor_wood": (150, 110, 75), "floor_tile": (190, 190, 185),
-            "ceiling": (235, 235, 235), "floor_carpet": (120, 125, 140)}
-    for i, name in enumerate(STRUCTURE_MATERIALS):
-        noise = rng.normal(0, 6 if name != "floor_tile" else 3, (TEXTURE_SIZE, TEXTURE_SIZE, 1))
-        tex[i] = np.asarray(base[name], np.float32) + noise
-        if name == "floor_wood":  # planks: bands of slightly different tone
-            tex[i] += np.repeat(rng.normal(0, 12, (8, 1, 1)), 4, 0)
-        if name == "floor_tile":  # grout lines
-            tex[i][::16, :, :] -= 45
-            tex[i][:, ::16, :] -= 45
-    for k in range(n_instances):
-        hsv_base = rng.uniform(40, 220, 3)
-        # coarse blocks (8 cm) give keypoints at their corners; a few bright / dark marks make
-        # the pattern unique and non-repeating within one 64 cm tile.
-        blocks = rng.uniform(-70, 70, (8, 8, 3))
-        pattern = np.kron(blocks, np.ones((4, 4, 1)))
-        fine = rng.normal(0, 14, (TEXTURE_SIZE, TEXTURE_SIZE, 3))
-        for _ in range(6):
-            r, c = rng.integers(0, TEXTURE_SIZE - 3, 2)
-            pattern[r : r + 3, c : c + 3] = rng.choice([-110.0, 110.0])
-        tex[n_struct + k] = hsv_base + pattern + fine
-    return np.clip(tex, 0, 255).astype(np.uint8)
-
-
-# ---------------------------------------------------------------- sampling / rasterising
-
-
-def sample_triangles(tris: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points covering each triangle at most `spacing` apart along its two edges from vertex 0,
-    and their triangle index. Point count follows the area, so thin triangles stay cheap."""
-    if len(tris) == 0:
-        return np.zeros((0, 3)), np.zeros(0, np.int64)
-    e1 = tris[:, 1] - tris[:, 0]
-    e2 = tris[:, 2] - tris[:, 0]
-    ka = np.clip(np.ceil(np.linalg.norm(e1, axis=1) / spacing), 1, 4000).astype(np.int64)
-    kb = np.clip(np.ceil(np.linalg.norm(e2, axis=1) / spacing), 1, 4000).astype(np.int64)
-    counts = (ka + 1) * (kb + 1)
-    tri = np.repeat(np.arange(len(tris)), counts)
-    start = np.repeat(np.cumsum(counts) - counts, counts)
-    j = np.arange(len(tri)) - start
-    a = (j // (kb[tri] + 1)) / ka[tri]
-    b = (j % (kb[tri] + 1)) / kb[tri]
-    keep = a + b <= 1.0 + 1e-9
-    tri, a, b = tri[keep], a[keep], b[keep]
-    pts = tris[tri, 0] + a[:, None] * e1[tri] + b[:, None] * e2[tri]
-    return pts, tri
-
-
-def sample_edges(tris: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points along the three edges of each triangle (enough for vertical faces, whose
-    top-down footprint is a segment), and their triangle index."""
-    if len(tris) == 0:
-        return np.zeros((0, 3)), np.zeros(0, np.int64)
-    pts, idx = [], []
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        e = tris[:, b] - tris[:, a]
-        k = np.clip(np.ceil(np.linalg.norm(e[:, :2], axis=1) / spacing), 1, 4000).astype(np.int64)
-        tri = np.repeat(np.arange(len(tris)), k + 1)
-        start = np.repeat(np.cumsum(k + 1) - (k + 1), k + 1)
-        t = (np.arange(len(tri)) - start) / k[tri]
-        pts.append(tris[tri, a] + t[:, None] * e[tri])
-        idx.append(tri)
-    return np.concatenate(pts), np.concatenate(idx)
-
-
 def grid_for_bounds(x0: float, y0: float, x1: float, y1: float, res: float = RES_M, margin: float = MARGIN_M) -> GridSpec:
     ox = math.floor((x0 - margin) / res) * res
     oy = math.floor((y0 - margin) / res) * res
@@ -217,8 +88,8 @@ class Scene:
     categories (names; Observation.semantic indexes this list), instances (list[Instance], ids
     >= 1), grid (GridSpec, 5 cm, the scene plus a 0.5 m margin), and bool (H, W) layers on grid:
     navigable (agent radius applied, one component), floor, obstacle (0.10-1.50 m),
-    map_obstacle (what the top-down map draws as obstacle); instance_map (int32, top-most
-    instance id per cell, 0 none); room_map (int16 room index, -1 none) + room_names for houses.
+    map_obstacle (what the top-down map draws as obstacle); room_map (int16 room index, -1 none)
+    + room_names for houses.
     Per face: triangles (F, 3, 3), face_instance (0 = structure), face_material, face_normal.
     """
 
@@ -236,8 +107,8 @@ class Scene:
         grid: GridSpec | None = None,
         room_map: np.ndarray | None = None,
         room_names: list[str] | None = None,
-        agent_radius_m: float = 0.18,
-        camera_height_m: float = 0.88,
+        agent_radius_m: float = AgentSpec().radius_m,
+        camera_height_m: float = SensorSpec().camera_height_m,
         source: str = "",
     ) -> None:
         self.name = name
@@ -359,11 +230,9 @@ class Scene:
             p = o_pts[s0:s1]
             self._inst_points[int(u)] = p[np.linspace(0, len(p) - 1, min(len(p), 24)).astype(int)]
         self._category_layer = np.full(g.shape, -1, np.int16)
-        self.instance_map = np.zeros(g.shape, np.int32)
         for ins in sorted(self.instances, key=lambda i: i.height):
             if ins.id in self._footprints:
                 fr, fc = self._footprints[ins.id]
-                self.instance_map[fr, fc] = ins.id
                 self._category_layer[fr, fc] = self.instance_category[ins.id]
 
     def __getstate__(self):
@@ -381,8 +250,6 @@ class Scene:
 
     def topdown_labels(self, palette) -> np.ndarray:
         """int16 (H, W) label grid on scene.grid in `palette` (plmd_cli.labelmap conventions)."""
-        from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN
-
         out = np.full(self.grid.shape, UNKNOWN, np.int16)
         out[self.floor] = FREE
         out[self.map_obstacle] = OBSTACLE
@@ -464,14 +331,6 @@ class Scene:
             self._raycaster = RayCaster(self.triangles)
         return self._raycaster
 
-    def room_at(self, x: float, y: float) -> str | None:
-        if self.room_map is None:
-            return None
-        r, c = self.grid.world_to_cell(x, y)
-        if not self.grid.in_bounds(r, c) or self.room_map[r, c] < 0:
-            return None
-        return self.room_names[self.room_map[r, c]]
-
     def summary(self) -> dict:
         from collections import Counter
 
@@ -539,90 +398,3 @@ class Scene:
     def _footprint_cells(self, instance_id: int):
         """Grid cells that any part of the instance covers."""
         return self._footprints.get(int(instance_id), (np.zeros(0, np.int64), np.zeros(0, np.int64)))
-
-
-# ---------------------------------------------------------------- sources
-
-
-def scene_from_house(house, *, agent_radius_m: float = 0.18, name: str | None = None) -> Scene:
-    """Mesh a procedural House (walls with door openings, floors, ceilings, furniture parts)."""
-    from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
-    from plmd_cli.world.house import wall_rect
-
-    categories = list(load_palette(DEFAULT_PALETTE).categories)
-    mb = MeshBuilder()
-    wall_m = STRUCTURE_MATERIALS.index("wall")
-    floor_mat = {"kitchen": "floor_tile", "bathroom": "floor_tile", "bedroom": "floor_carpet"}
-    h = house.wall_height
-    for room in house.rooms:
-        x0, y0, x1, y1 = room.rect
-        mat = STRUCTURE_MATERIALS.index(floor_mat.get(room.type, "floor_wood"))
-        mb.add_box((x0, y0, -0.05, x1, y1, 0.0), 0, mat)
-        # Ceiling: one quad facing down, so rays from below see it and the top-down map ignores it.
-        mb.add_quad([(x0, y0, h), (x0, y1, h), (x1, y1, h), (x1, y0, h)], 0, STRUCTURE_MATERIALS.index("ceiling"))
-    for w in house.walls:
-        x0, y0, x1, y1 = wall_rect(w)
-        mb.add_box((x0, y0, 0.0, x1, y1, w.height), 0, wall_m)
-    for d in house.doors:  # lintel above each opening
-        t = 0.1
-        if d.axis == "x":
-            box = (d.x - d.width / 2, d.y - t, d.height, d.x + d.width / 2, d.y + t, h)
-        else:
-            box = (d.x - t, d.y - d.width / 2, d.height, d.x + t, d.y + d.width / 2, h)
-        mb.add_box(box, 0, wall_m)
-    n_struct = len(STRUCTURE_MATERIALS)
-    instances = []
-    room_by_id = {r.id: r.name or r.type for r in house.rooms}
-    for o in house.objects:
-        for part in o.part_boxes():
-            mb.add_box(part, o.id, n_struct + o.id - 1, o.yaw, (o.x, o.y, o.z))
-        instances.append(
-            Instance(o.id, o.category, (o.x, o.y), (o.width, o.depth, o.height), o.yaw, o.z, o.z + o.height, o.kind, room_by_id.get(o.room))
-        )
-    tris, inst, mat, yaw = mb.arrays()
-    textures = make_textures(max([0] + [o.id for o in house.objects]), house.seed)
-    bx0, by0, bx1, by1 = house.bounds
-    grid = grid_for_bounds(bx0, by0, bx1, by1)
-    room_map = np.full(grid.shape, -1, np.int16)
-    names = []
-    for k, room in enumerate(house.rooms):
-        x0, y0, x1, y1 = room.rect
-        r0, c0 = grid.world_to_cell(x0, y0)
-        r1, c1 = grid.world_to_cell(x1 - 1e-6, y1 - 1e-6)
-        room_map[r0 : r1 + 1, c0 : c1 + 1] = k
-        names.append(room.name or room.type)
-    return Scene(
-        name or f"house-{house.seed:06d}", tris, inst, mat, yaw, textures, instances, categories,
-        grid=grid, room_map=room_map, room_names=names, agent_radius_m=agent_radius_m, source="house",
-    )
-
-
-def generate_scene(seed: int, **options) -> Scene:
-    from plmd_cli.world.house import generate_house
-
-    return scene_from_house(generate_house(seed, **options))
-
-
-def load_scene(path, *, agent_radius_m: float = 0.18) -> Scene:
-    """A Scene from a house JSON, a mesh (.glb/.gltf/.obj/.ply with a category table), or a
-    top-down semantic map (.npy/.npz one-hot, or a visual label-map .png in the plmd palette)."""
-    path = Path(path)
-    if not path.exists():
-        raise PlmdError(f"scene file {path} does not exist; generate houses with `plmd scenes generate`.")
-    suffix = path.suffix.lower()
-    if suffix not in (".json", ".npy", ".npz", ".png", ".glb", ".gltf", ".obj", ".ply"):
-        raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz, or a label-map .png).")
-    if suffix == ".json":
-        from plmd_cli.world.house import House
-
-        scene = scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
-    elif suffix in (".npy", ".npz", ".png"):
-        from plmd_cli.world.sources import scene_from_topdown_file
-
-        scene = scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
-    else:
-        from plmd_cli.world.sources import scene_from_mesh_file
-
-        scene = scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
-    scene.path = str(path)
-    return scene

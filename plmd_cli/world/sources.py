@@ -1,346 +1,98 @@
-"""Scenes from files: top-down semantic maps (.npy/.npz) and meshes (.glb/.gltf/.obj/.ply).
+"""Where scenes come from: `load_scene(path)` picks the source by file type.
 
-Top-down semantic map (the layout of SemExp / PONI precomputed ObjectNav maps): a (C, H, W)
-one-hot (or boolean / 0-1 float) array at 5 cm per cell; channel 0 = navigable floor, channels
-1..C-1 = the SemExp categories in order (chair, couch, potted plant, bed, toilet, tv,
-dining-table, oven, sink, refrigerator, book, clock, vase, cup, bottle). Row grows with y, column
-with x (plmd_cli.core.grid). A .npz may carry `map` (or `semmap`), `origin` = (x, y) of cell
-(0, 0)'s corner in metres, `resolution` (metres per cell) and `categories` (names of channels
-1..); a bare .npy uses origin (0, 0) and 5 cm. Extrusion: every category cell becomes a column of
-the category's typical height (TYPICAL_HEIGHT_M); cells that are neither floor nor category but
-lie within 30 cm of one become 2.5 m walls; each connected blob of a category is one instance.
-
-A visual label-map .png (plmd palette; row 0 = smallest y, origin (0, 0), 5 cm) works too: free
-cells are the floor, category cells the objects, obstacle cells next to the floor become walls.
-
-Mesh: the mesh file plus a category table `<stem>.categories.json`:
-  {"up_axis": "z" | "y", "floor_z": 0.0 (optional; default: the dominant up-facing height),
-   "instances": [{"id": 1, "category": "chair", "name": "chair_1"}, ...],
-   "face_instance": [0, 0, 1, ...] (optional, one id per face, 0 = structure)}
-Faces get their instance from `face_instance`, else from `<stem>.face_instance.npy`, else from
-the names of the file's geometries (a glTF node / OBJ object called like an instance's `name`).
-glTF files default to y-up (the glTF convention), others to z-up.
+- house JSON (.json): a procedural house (plmd_cli.world.house), meshed by `scene_from_house`
+  (walls with door openings, floors, ceilings, furniture parts); `generate_scene(seed)` makes
+  and meshes one without a file;
+- mesh (.glb/.gltf/.obj/.ply) with a category table: plmd_cli.world.meshfile;
+- top-down semantic map (.npy/.npz one-hot, or a visual label-map .png): plmd_cli.world.topdown.
 """
 
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.core.grid import GridSpec
-from plmd_cli.world.scene import (
-    STRUCTURE_MATERIALS,
-    Instance,
-    MeshBuilder,
-    Scene,
-    make_textures,
-)
-
-SEMEXP_CATEGORIES = [
-    "chair", "couch", "potted plant", "bed", "toilet", "tv", "dining-table", "oven", "sink",
-    "refrigerator", "book", "clock", "vase", "cup", "bottle",
-]
-# Typical top heights (m) for extruding a top-down map, from the furniture table (furniture.py).
-TYPICAL_HEIGHT_M = {
-    "chair": 0.88, "couch": 0.85, "potted plant": 0.80, "bed": 0.60, "toilet": 0.78, "tv": 1.15,
-    "dining-table": 0.76, "oven": 0.92, "sink": 0.90, "refrigerator": 1.84, "book": 0.78,
-    "clock": 0.90, "vase": 0.95, "cup": 0.85, "bottle": 0.95,
-}
-WALL_HEIGHT_M = 2.5
-WALL_BAND_M = 0.30
+from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
+from plmd_cli.world.house import House, wall_rect
+from plmd_cli.world.layout import generate_house
+from plmd_cli.world.mesh import STRUCTURE_MATERIALS, MeshBuilder, make_textures
+from plmd_cli.world.meshfile import scene_from_mesh_file
+from plmd_cli.world.scene import Instance, Scene, grid_for_bounds
+from plmd_cli.world.topdown import scene_from_topdown_file
+from plmd_cli.world.types import AgentSpec
 
 
-def _default_categories() -> list[str]:
-    from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
-
-    return list(load_palette(DEFAULT_PALETTE).categories)
-
-
-# ---------------------------------------------------------------- top-down maps
-
-
-def read_topdown_file(path: Path):
-    """(one-hot bool (C, H, W), GridSpec, channel category names) from a .npy/.npz map."""
-    try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as z:
-                key = next((k for k in ("map", "semmap", "sem_map") if k in z.files), None)
-                if key is None:
-                    raise PlmdError(f"{path} has no `map` array (found {sorted(z.files)}); save the (C, H, W) map under the key `map`.")
-                arr = np.asarray(z[key])
-                origin = tuple(float(v) for v in z["origin"]) if "origin" in z.files else (0.0, 0.0)
-                res = float(z["resolution"]) if "resolution" in z.files else 0.05
-                cats = [str(c) for c in z["categories"]] if "categories" in z.files else None
-        else:
-            arr = np.load(path, allow_pickle=False)
-            origin, res, cats = (0.0, 0.0), 0.05, None
-    except PlmdError:
-        raise
-    except Exception as e:  # numpy raises many types for corrupt files
-        raise PlmdError(f"{path} is not a readable .npy/.npz top-down map ({type(e).__name__}); save a (C, H, W) array with numpy.") from e
-    if arr.ndim != 3 or arr.shape[0] < 2 or min(arr.shape[1:]) < 4:
-        raise PlmdError(f"{path} holds an array of shape {arr.shape}; a top-down map must be (C, H, W) with channel 0 navigable and channels 1.. the categories.")
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool) or not np.isfinite(arr).all():
-        raise PlmdError(f"{path} must hold finite numbers (one-hot 0/1), got dtype {arr.dtype}.")
-    if not (0.005 <= res <= 1.0):
-        raise PlmdError(f"{path} has resolution {res} m per cell; expected about 0.05.")
-    n_cat = arr.shape[0] - 1
-    cats = cats or SEMEXP_CATEGORIES[:n_cat]
-    if len(cats) != n_cat:
-        raise PlmdError(f"{path} has {n_cat} category channels but names {len(cats)} categories; give one name per channel 1..{n_cat} (SemExp has 15).")
-    onehot = arr > 0.5
-    if not onehot[0].any():
-        raise PlmdError(f"{path} has no navigable cells in channel 0; channel 0 must mark the navigable floor.")
-    grid = GridSpec(arr.shape[1], arr.shape[2], res, origin[0], origin[1])
-    return onehot, grid, list(cats)
-
-
-def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str], *, name: str = "topdown",
-                       agent_radius_m: float = 0.18, seed: int = 0) -> Scene:
-    """Extrude a (C, H, W) one-hot top-down map into walls and object columns."""
-    from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
-
-    palette = load_palette(DEFAULT_PALETTE)
-    canon = []
-    for c in categories:
-        try:
-            canon.append(palette.categories[palette.category_index(c)])
-        except PlmdError:
-            canon.append(c)
-    scene_cats = list(palette.categories) + [c for c in canon if c not in palette.categories]
-    C, H, W = onehot.shape
-    res = grid.resolution_m
-    # One label per cell: the last category channel wins over earlier ones and over floor.
-    cat_of = np.full((H, W), -1, np.int64)
-    for k in range(1, C):
-        cat_of[onehot[k]] = k - 1
-    floor = onehot[0] | (cat_of >= 0)
-    near = ndimage.distance_transform_edt(~floor) * res <= WALL_BAND_M
-    wall = near & ~floor
-    # Instances = connected blobs of one category.
-    inst_of = np.zeros((H, W), np.int32)
-    instances: list[Instance] = []
-    for k in range(C - 1):
-        lab, n = ndimage.label(cat_of == k, structure=np.ones((3, 3)))
-        for j in range(1, n + 1):
-            m = lab == j
-            iid = len(instances) + 1
-            inst_of[m] = iid
-            rr, cc = np.nonzero(m)
-            x0, y0 = grid.origin_x + cc.min() * res, grid.origin_y + rr.min() * res
-            x1, y1 = grid.origin_x + (cc.max() + 1) * res, grid.origin_y + (rr.max() + 1) * res
-            top = TYPICAL_HEIGHT_M.get(canon[k], 0.8)
-            instances.append(Instance(iid, canon[k], ((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0, top), 0.0, 0.0, top, canon[k]))
-    height = np.zeros((H, W))
-    height[wall] = WALL_HEIGHT_M
-    for ins in instances:
-        height[inst_of == ins.id] = ins.height
-    solid = wall | (inst_of > 0)
-
-    mb = MeshBuilder()
-    wall_mat = STRUCTURE_MATERIALS.index("wall")
-    floor_mat = STRUCTURE_MATERIALS.index("floor_wood")
-    n_struct = len(STRUCTURE_MATERIALS)
-    rr, cc = np.nonzero(floor | wall)
-    x0 = grid.origin_x + cc * res
-    y0 = grid.origin_y + rr * res
-    x1, y1 = x0 + res, y0 + res
-    z0 = np.zeros_like(x0)
-
-    def quads(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz, inst, mat):
-        a = np.stack([ax, ay, az], -1)
-        b = np.stack([bx, by, bz], -1)
-        c = np.stack([cx, cy, cz], -1)
-        d = np.stack([dx, dy, dz], -1)
-        tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-        mb.tris.append(tris)
-        mb.inst.append(np.concatenate([inst, inst]).astype(np.int32))
-        mb.mat.append(np.concatenate([mat, mat]).astype(np.int32))
-        mb.yaw.append(np.zeros(len(tris)))
-
-    # floor under every floor cell (z = 0, facing up)
-    f = floor[rr, cc]
-    quads(x0[f], y0[f], z0[f], x1[f], y0[f], z0[f], x1[f], y1[f], z0[f], x0[f], y1[f], z0[f],
-          np.zeros(f.sum()), np.full(f.sum(), floor_mat))
-    # column tops
-    s = solid[rr, cc]
-    hz = height[rr, cc]
-    ids = inst_of[rr, cc]
-    mats = np.where(ids > 0, n_struct + ids - 1, wall_mat)
-    quads(x0[s], y0[s], hz[s], x1[s], y0[s], hz[s], x1[s], y1[s], hz[s], x0[s], y1[s], hz[s], ids[s], mats[s])
-    # column sides wherever the neighbour is lower
-    pad = np.pad(height, 1)
-    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        nb = pad[1 + rr + dr, 1 + cc + dc]
-        m = s & (hz > nb + 1e-6)
-        if not m.any():
-            continue
-        lo, hi = nb[m], hz[m]
-        if dr == 1:
-            ax, ay, bx, by = x1[m], y1[m], x0[m], y1[m]
-        elif dr == -1:
-            ax, ay, bx, by = x0[m], y0[m], x1[m], y0[m]
-        elif dc == 1:
-            ax, ay, bx, by = x1[m], y0[m], x1[m], y1[m]
-        else:
-            ax, ay, bx, by = x0[m], y1[m], x0[m], y0[m]
-        quads(ax, ay, lo, bx, by, lo, bx, by, hi, ax, ay, hi, ids[m], mats[m])
-    tris, inst, mat, yaw = mb.arrays()
-    m = int(round(0.5 / res))
-    scene_grid = GridSpec(H + 2 * m, W + 2 * m, res, round(grid.origin_x - m * res, 6), round(grid.origin_y - m * res, 6))
-    return Scene(name, tris, inst, mat, yaw, make_textures(len(instances), seed), instances, scene_cats,
-                 grid=scene_grid, agent_radius_m=agent_radius_m, source="topdown")
-
-
-def onehot_from_labels(labels: np.ndarray, palette) -> np.ndarray:
-    """plmd label grid -> (1 + n, H, W) one-hot in the top-down layout (free -> channel 0).
-    Obstacle cells stay in no channel, so the ones next to floor extrude into walls."""
-    from plmd_cli.labelmap import CATEGORY_BASE, FREE
-
-    out = np.zeros((1 + palette.n, *labels.shape), bool)
-    out[0] = labels == FREE
-    for k in range(palette.n):
-        out[1 + k] = labels == CATEGORY_BASE + k
-    return out
-
-
-def scene_from_topdown_file(path, *, agent_radius_m: float = 0.18, palette: str | None = None) -> Scene:
-    """A .npy/.npz one-hot map, or a visual label-map .png in `palette` (default plmd; origin (0, 0), 5 cm)."""
+def load_scene(path, *, agent_radius_m: float = AgentSpec().radius_m) -> Scene:
+    """A Scene from a house JSON, a mesh (.glb/.gltf/.obj/.ply with a category table), or a
+    top-down semantic map (.npy/.npz one-hot, or a visual label-map .png in the plmd palette)."""
     path = Path(path)
-    if path.suffix.lower() == ".png":
-        from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette, read_label_map
-
-        pal = load_palette(palette or DEFAULT_PALETTE)
-        labels = read_label_map(path, pal)
-        onehot = onehot_from_labels(labels, pal)
-        if not onehot[0].any():
-            raise PlmdError(f"{path} has no free cells in palette {pal.name!r}; draw it with that palette or pass the right one.")
-        grid = GridSpec(labels.shape[0], labels.shape[1], 0.05, 0.0, 0.0)
-        return scene_from_topdown(onehot, grid, list(pal.categories), name=path.stem, agent_radius_m=agent_radius_m)
-    onehot, grid, cats = read_topdown_file(path)
-    return scene_from_topdown(onehot, grid, cats, name=path.stem, agent_radius_m=agent_radius_m)
-
-
-# ---------------------------------------------------------------- meshes
-
-
-def _table_path(path: Path) -> Path:
-    return path.with_name(path.stem + ".categories.json")
-
-
-def scene_from_mesh_file(path, *, agent_radius_m: float = 0.18) -> Scene:
-    import trimesh
-
-    path = Path(path)
-    table_path = _table_path(path)
-    if not table_path.exists():
-        raise PlmdError(f"mesh scene {path} needs a category table {table_path.name} next to it (see plmd_cli/world/sources.py for the format).")
-    try:
-        table = json.loads(table_path.read_text(encoding="utf-8"))
-        entries = list(table.get("instances", []))
-        ids = [int(e["id"]) for e in entries]
-    except (ValueError, KeyError, TypeError, AttributeError) as e:
-        raise PlmdError(f"{table_path} is not a valid category table ({type(e).__name__}: {e}); it needs an `instances` list of {{id, category}}.") from e
-    if any(i < 1 for i in ids) or len(set(ids)) != len(ids):
-        raise PlmdError(f"{table_path} must give unique instance ids >= 1 (0 means structure).")
-    try:
-        loaded = trimesh.load(path, force=None, process=False)
-    except Exception as e:  # trimesh raises many types on corrupt input
-        raise PlmdError(f"{path} is not a readable mesh ({type(e).__name__}); export it as .glb, .obj or .ply.") from e
-    names_to_id = {str(e["name"]): int(e["id"]) for e in entries if e.get("name")}
-    parts_v, parts_f, parts_i = [], [], []
-    offset = 0
-    if isinstance(loaded, trimesh.Scene):
-        for node in loaded.graph.nodes_geometry:
-            transform, geom_name = loaded.graph[node]
-            geom = loaded.geometry[geom_name]
-            if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
-                continue
-            v = trimesh.transform_points(np.asarray(geom.vertices, np.float64), transform)
-            parts_v.append(v)
-            parts_f.append(np.asarray(geom.faces) + offset)
-            iid = names_to_id.get(str(node), names_to_id.get(str(geom_name), 0))
-            parts_i.append(np.full(len(geom.faces), iid, np.int32))
-            offset += len(v)
-    elif isinstance(loaded, trimesh.Trimesh):
-        parts_v.append(np.asarray(loaded.vertices, np.float64))
-        parts_f.append(np.asarray(loaded.faces))
-        parts_i.append(np.zeros(len(loaded.faces), np.int32))
-    if not parts_f:
-        raise PlmdError(f"{path} contains no triangles; export the scene as a triangle mesh.")
-    verts = np.concatenate(parts_v)
-    faces = np.concatenate(parts_f)
-    face_inst = np.concatenate(parts_i)
-    explicit = table.get("face_instance")
-    npy = path.with_name(path.stem + ".face_instance.npy")
-    if explicit is None and npy.exists():
-        explicit = np.load(npy, allow_pickle=False)
-    if explicit is not None:
-        explicit = np.asarray(explicit, dtype=np.int64).ravel()
-        if len(explicit) != len(faces):
-            raise PlmdError(f"{table_path}: face_instance has {len(explicit)} entries but {path.name} has {len(faces)} faces; give one instance id per face.")
-        face_inst = explicit.astype(np.int32)
-    unknown = set(np.unique(face_inst).tolist()) - set(ids) - {0}
-    if unknown:
-        raise PlmdError(f"{table_path} does not list instance ids {sorted(unknown)[:5]} used by the faces; add them to `instances`.")
-    up = str(table.get("up_axis", "y" if path.suffix.lower() in (".glb", ".gltf") else "z")).lower()
-    if up == "y":  # habitat / glTF convention: y up, -z forward -> plmd z up
-        verts = np.stack([verts[:, 0], -verts[:, 2], verts[:, 1]], axis=1)
-    elif up != "z":
-        raise PlmdError(f"{table_path}: up_axis must be 'z' or 'y', got {up!r}.")
-    tris = verts[faces]
-    if "floor_z" in table:
-        floor_z = float(table["floor_z"])
+    if not path.exists():
+        raise PlmdError(f"scene file {path} does not exist; generate houses with `plmd scenes generate`.")
+    suffix = path.suffix.lower()
+    if suffix not in (".json", ".npy", ".npz", ".png", ".glb", ".gltf", ".obj", ".ply"):
+        raise PlmdError(f"scene file {path} has an unknown type {suffix!r}; use a house .json, a mesh (.glb/.obj/.ply) or a top-down map (.npy/.npz, or a label-map .png).")
+    if suffix == ".json":
+        scene = scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
+    elif suffix in (".npy", ".npz", ".png"):
+        scene = scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
     else:
-        floor_z = _dominant_floor_height(tris)
-    tris = tris.copy()
-    tris[:, :, 2] -= floor_z
-    from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
+        scene = scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
+    scene.path = str(path)
+    return scene
 
-    palette = load_palette(DEFAULT_PALETTE)
-    categories = list(palette.categories)
-    instances = []
-    n_struct = len(STRUCTURE_MATERIALS)
-    order = {iid: k for k, iid in enumerate(sorted(ids))}
-    for e in entries:
-        cat = e.get("category")
-        if cat is not None:
-            try:
-                cat = palette.categories[palette.category_index(str(cat))]
-            except PlmdError:
-                cat = str(cat)
-                if cat not in categories:
-                    categories.append(cat)
-        sel = face_inst == int(e["id"])
-        if sel.any():
-            p = tris[sel].reshape(-1, 3)
-            lo, hi = p.min(0), p.max(0)
+
+def scene_from_house(house, *, agent_radius_m: float = AgentSpec().radius_m, name: str | None = None) -> Scene:
+    """Mesh a procedural House (walls with door openings, floors, ceilings, furniture parts)."""
+    categories = list(load_palette(DEFAULT_PALETTE).categories)
+    mb = MeshBuilder()
+    wall_m = STRUCTURE_MATERIALS.index("wall")
+    floor_mat = {"kitchen": "floor_tile", "bathroom": "floor_tile", "bedroom": "floor_carpet"}
+    h = house.wall_height
+    for room in house.rooms:
+        x0, y0, x1, y1 = room.rect
+        mat = STRUCTURE_MATERIALS.index(floor_mat.get(room.type, "floor_wood"))
+        mb.add_box((x0, y0, -0.05, x1, y1, 0.0), 0, mat)
+        # Ceiling: one quad facing down, so rays from below see it and the top-down map ignores it.
+        mb.add_quad([(x0, y0, h), (x0, y1, h), (x1, y1, h), (x1, y0, h)], 0, STRUCTURE_MATERIALS.index("ceiling"))
+    for w in house.walls:
+        x0, y0, x1, y1 = wall_rect(w)
+        mb.add_box((x0, y0, 0.0, x1, y1, w.height), 0, wall_m)
+    for d in house.doors:  # lintel above each opening
+        t = 0.1
+        if d.axis == "x":
+            box = (d.x - d.width / 2, d.y - t, d.height, d.x + d.width / 2, d.y + t, h)
         else:
-            lo = hi = np.zeros(3)
-        instances.append(Instance(int(e["id"]), cat, (float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2),
-                                  tuple(float(v) for v in hi - lo), 0.0, float(lo[2]), float(hi[2]), str(e.get("name", cat or ""))))
-    lut = np.full(max([0] + ids) + 1, STRUCTURE_MATERIALS.index("wall"), np.int32)
-    for iid, k in order.items():
-        lut[iid] = n_struct + k  # each instance its own texture
-    mat = lut[face_inst]
-    return Scene(path.stem, tris, face_inst, mat, np.zeros(len(tris)), make_textures(len(ids), 0), instances, categories,
-                 agent_radius_m=agent_radius_m, source="mesh")
+            box = (d.x - t, d.y - d.width / 2, d.height, d.x + t, d.y + d.width / 2, h)
+        mb.add_box(box, 0, wall_m)
+    n_struct = len(STRUCTURE_MATERIALS)
+    instances = []
+    room_by_id = {r.id: r.name or r.type for r in house.rooms}
+    for o in house.objects:
+        for part in o.part_boxes():
+            mb.add_box(part, o.id, n_struct + o.id - 1, o.yaw, (o.x, o.y, o.z))
+        instances.append(
+            Instance(o.id, o.category, (o.x, o.y), (o.width, o.depth, o.height), o.yaw, o.z, o.z + o.height, o.kind, room_by_id.get(o.room))
+        )
+    tris, inst, mat, yaw = mb.arrays()
+    textures = make_textures(max([0] + [o.id for o in house.objects]), house.seed)
+    bx0, by0, bx1, by1 = house.bounds
+    grid = grid_for_bounds(bx0, by0, bx1, by1)
+    room_map = np.full(grid.shape, -1, np.int16)
+    names = []
+    for k, room in enumerate(house.rooms):
+        x0, y0, x1, y1 = room.rect
+        r0, c0 = grid.world_to_cell(x0, y0)
+        r1, c1 = grid.world_to_cell(x1 - 1e-6, y1 - 1e-6)
+        room_map[r0 : r1 + 1, c0 : c1 + 1] = k
+        names.append(room.name or room.type)
+    return Scene(
+        name or f"house-{house.seed:06d}", tris, inst, mat, yaw, textures, instances, categories,
+        grid=grid, room_map=room_map, room_names=names, agent_radius_m=agent_radius_m, source="house",
+    )
 
 
-def _dominant_floor_height(tris: np.ndarray) -> float:
-    """Height of the largest up-facing area (the floor), by 1 cm histogram."""
-    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    area = np.linalg.norm(n, axis=1) / 2
-    up = n[:, 2] / np.maximum(2 * area, 1e-12) > 0.9
-    if not up.any():
-        return float(tris[:, :, 2].min())
-    z = tris[up, :, 2].mean(axis=1)
-    zq = np.round(z, 2)
-    vals, inv = np.unique(zq, return_inverse=True)
-    weight = np.bincount(inv, weights=area[up])
-    return float(vals[int(np.argmax(weight))]) if not math.isnan(weight.max()) else 0.0
+def generate_scene(seed: int, **options) -> Scene:
+    """`scene_from_house(generate_house(seed, **options))`."""
+    return scene_from_house(generate_house(seed, **options))

@@ -3,10 +3,11 @@
 import math
 
 import numpy as np
+from scipy import ndimage
 
 from plmd_cli.core.grid import GridSpec
 from plmd_cli.mapping.explore import FrontierExplorer, explored_fraction, run_exploration
-from plmd_cli.mapping.frontier import fill_small_holes, find_frontiers, frontier_mask
+from plmd_cli.mapping.frontier import fill_small_holes, frontier_mask
 from plmd_cli.mapping.mapper import SemanticMapper
 from plmd_cli.mapping.planner import FMMPlanner, action_towards, geodesic_distance
 from plmd_cli.world.types import Action, Pose
@@ -29,8 +30,8 @@ def test_frontier_cells_border_unknown_and_skip_pinholes():
     assert not front[4:7, 4:7].any()
     assert frontier_mask(explored, obstacle)[4, 5]  # without hole filling the pinhole counts
     assert fill_small_holes(explored, 4)[5, 5]
-    clusters = find_frontiers(explored, obstacle, min_size=3, max_hole_cells=4)
-    assert len(clusters) == 1 and clusters[0].size == 15
+    lab, n = ndimage.label(front, structure=np.ones((3, 3), bool))  # 8-connected, as the explorer
+    assert n == 1 and (lab == 1).sum() == 15
 
 
 def test_geodesic_distance_goes_around_a_wall():

@@ -7,7 +7,7 @@ from scipy import ndimage
 
 from plmd_cli.core.grid import GridSpec
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE
-from plmd_cli.mapping.mapper import SemanticMapper, camera_points, grid_centered_on
+from plmd_cli.mapping.mapper import SemanticMapper, camera_points
 from plmd_cli.world.types import Pose, SensorSpec
 
 from tests.mapping.boxworld import Box, render
@@ -94,8 +94,8 @@ def test_channels_and_positions():
     assert t.shape == (7, 120, 120) and t.dtype == np.float32
     assert set(np.unique(t)) <= {0.0, 1.0}
     r, c = GRID.world_to_cell(0.0, -0.3)
-    assert t[mapper.CURRENT, r, c] == 1 and t[mapper.PAST, r, c] == 1
-    assert t[mapper.EXPLORED, r, c] == 1
+    assert t[mapper.CURRENT_CHANNEL, r, c] == 1 and t[mapper.PAST_CHANNEL, r, c] == 1
+    assert t[mapper.EXPLORED_CHANNEL, r, c] == 1
 
 
 def test_category_map_drops_and_remaps():
@@ -104,8 +104,3 @@ def test_category_map_drops_and_remaps():
     labels = mapper.labels()
     assert (labels == CATEGORY_BASE + 2).any()
     assert not (labels == CATEGORY_BASE + 1).any()
-
-
-def test_centered_grid():
-    g = grid_centered_on(Pose(1.0, 2.0, 0.0), 480, 0.05)
-    assert g.world_to_cell(1.0, 2.0) == (240, 240)

@@ -4,9 +4,11 @@ import pytest
 from scipy import ndimage
 
 from plmd_cli.core.errors import PlmdError
+from plmd_cli.world.furnish import ROOM_RULES
 from plmd_cli.world.furniture import KINDS
-from plmd_cli.world.house import DOOR_WIDTH_M, House, generate_house
-from plmd_cli.world.scene import scene_from_house
+from plmd_cli.world.house import House
+from plmd_cli.world.layout import DOOR_WIDTH_M, generate_house
+from plmd_cli.world.sources import scene_from_house
 
 GOALS = {"chair", "couch", "potted plant", "bed", "toilet", "tv"}
 PALETTE_CATS = {"chair", "couch", "potted plant", "bed", "toilet", "tv", "dining-table", "oven", "sink",
@@ -34,6 +36,7 @@ def test_footprint_rooms_doors_and_objects_are_plausible(seed):
     assert h.shape in ("rect", "L", "U")
     types = [r.type for r in h.rooms]
     assert types.count("living room") == 1 and "bathroom" in types and "kitchen" in types
+    assert set(types) <= set(ROOM_RULES)  # every room type the layout makes has its own rule
     for r in h.rooms:
         x0, y0, x1, y1 = r.rect
         assert min(x1 - x0, y1 - y0) >= 2.2 - 1e-6

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, load_palette
-from plmd_cli.world.scene import generate_scene
+from plmd_cli.world.sources import generate_scene
 
 from .worlds import box_room_scene
 

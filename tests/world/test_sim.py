@@ -5,7 +5,7 @@ import pytest
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.world import EmbeddedSimulator, SegmentationNoise, render, render_goal_image
-from plmd_cli.world.scene import generate_scene
+from plmd_cli.world.sources import generate_scene
 from plmd_cli.world.types import Action, Pose, SensorSpec, Simulator
 
 from .worlds import box_room_scene, pole_scene

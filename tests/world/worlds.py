@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from plmd_cli.core.grid import GridSpec
-from plmd_cli.world.scene import Instance, MeshBuilder, Scene, make_textures
-from plmd_cli.world.sources import scene_from_topdown
+from plmd_cli.world.mesh import MeshBuilder, make_textures
+from plmd_cli.world.scene import Instance, Scene
+from plmd_cli.world.topdown import scene_from_topdown
 
 CATS = ["chair", "couch", "potted plant", "bed", "toilet", "tv", "dining-table", "oven", "sink",
         "refrigerator", "book", "clock", "vase", "cup", "bottle"]

@@ -33,7 +33,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Write COUNT seeded houses (seeds SEED..SEED+COUNT-1) as JSON; existing files are kept (resumable)."""
         from plmd_cli.core.io import atomic_write_json
-        from plmd_cli.world.house import generate_house
+        from plmd_cli.world.layout import generate_house
 
         if out.exists() and not out.is_dir():
             raise PlmdError(f"--out {out} is a file; give a folder for the house JSON files.")
@@ -72,7 +72,7 @@ def register(app: typer.Typer) -> None:
         """Draw the scene's true top-down label map (row 0 = smallest y, as all plmd label maps)."""
         from plmd_cli.core.io import atomic_save_png
         from plmd_cli.labelmap import labels_to_rgb, load_palette
-        from plmd_cli.world.scene import load_scene
+        from plmd_cli.world.sources import load_scene
 
         if out.suffix.lower() != ".png":
             raise PlmdError(f"--out {out} must end in .png.")
