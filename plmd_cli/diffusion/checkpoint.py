@@ -20,6 +20,7 @@ from safetensors.torch import save as st_save
 from plmd_cli import __version__
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes, atomic_write_json, sha256_bytes, sha256_file
+from plmd_cli.diffusion.config import LEGACY_MODEL_FIELDS
 from plmd_cli.diffusion.model import ModelConfig, PlmdModel
 from plmd_cli.labelmap import Palette, load_palette, load_recorded_palette
 
@@ -62,8 +63,8 @@ def save_checkpoint(
         "variant": cfg.variant,
         "model": cfg.to_dict(),
         "architecture": {
-            "main": cfg.main_net_config().to_dict(),
-            "guide": cfg.guide_net_config().to_dict() if cfg.guide_net_config() else None,
+            "main": cfg.main_net_config(model.palette.n).to_dict(),
+            "guide": cfg.guide_net_config(model.palette.n).to_dict() if cfg.spec.guide else None,
         },
         "sde": model.sde.config(),
         "palette": model.palette.name,
@@ -94,8 +95,10 @@ def model_card(model: PlmdModel, training: dict) -> str:
     ]
     tc = training.get("train_config")
     if tc:
-        lines.append(f"- objective: loss `{tc.get('loss', 'l1')}`, weights `{tc.get('loss_weight')}`, supervision "
-                     f"`{tc.get('supervision')}`, lr {tc.get('lr')}, batch {tc.get('batch_size')}, seed {tc.get('seed')}")
+        lines.append(f"- objective: loss `{tc.get('loss', 'l1')}`, weights `{tc.get('loss_weight')}`, head `{cfg.head}`"
+                     f" (cross-entropy weight {tc.get('ce_weight', 0)}), t sampling `{tc.get('t_sampling', 'uniform')}`, "
+                     f"supervision `{tc.get('supervision')}`, lr {tc.get('lr')}, batch {tc.get('batch_size')}, "
+                     f"seed {tc.get('seed')}, precision {training.get('precision', 'fp32')}")
     lines += [
         "",
         "## Training",
@@ -171,7 +174,7 @@ def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu",
 
 def model_config_of(cfg: dict, path: Path) -> ModelConfig:
     try:
-        return ModelConfig(**cfg["model"])
+        return ModelConfig(**{**LEGACY_MODEL_FIELDS, **cfg["model"]})
     except (KeyError, TypeError) as e:
         raise PlmdError(f"{path / CONFIG} has an invalid model section ({e}); retrain with this plmd version.") from None
 

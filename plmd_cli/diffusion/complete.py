@@ -28,7 +28,7 @@ from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.device import resolve_device
 from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.config import CROPS, SAMPLERS, check_choice
-from plmd_cli.diffusion.sample import sample_chains
+from plmd_cli.diffusion.sample import predict_labels
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
     UNKNOWN,
@@ -147,6 +147,22 @@ class Completer:
         completions per map and keeps each cell's most frequent label (a consensus map: one
         sample is one plausible layout, the vote keeps what the samples agree on).
         """
+        return [labels for labels, _ in self._run(maps, steps, sampler, seed, on_batch, crop, samples, False)]
+
+    def complete_with_probabilities(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
+                                    seed: int = 0, on_batch=None, crop: str | None = None,
+                                    samples: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
+        """As complete_many, plus each map's per-category probability (n, H, W) float32.
+
+        A categorical model gives its class probabilities at the first reverse step, p(x0 | x_T,
+        mu): the marginal belief about each cell, where a single sample commits to one layout (a
+        oneshot model gives its prediction's). Other models give the frequency of each category
+        over the `samples` completions. Observed cells hold their observed category (1) or
+        nothing (0); cells outside the completed window hold 0.
+        """
+        return self._run(maps, steps, sampler, seed, on_batch, crop, samples, True)
+
+    def _run(self, maps, steps, sampler, seed, on_batch, crop, samples, want_probs):
         if int(samples) < 1:
             raise PlmdError(f"samples must be at least 1, got {samples}.")
         check_choice("sampler", sampler, SAMPLERS)
@@ -154,12 +170,13 @@ class Completer:
             raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
         crop_mode = crop or self.crop
         check_choice("crop", crop_mode, CROPS)
-        results: list[np.ndarray | None] = [None] * len(maps)
+        n = self.palette.n
+        results: list = [None] * len(maps)
         jobs = []
         for i, labels in enumerate(maps):
             labels = self._check(labels)
-            if not (labels != UNKNOWN).any():
-                results[i] = labels.copy()  # nothing observed: nothing to anchor a completion on
+            if not (labels != UNKNOWN).any():  # nothing observed: nothing to anchor a completion on
+                results[i] = (labels.copy(), np.zeros((n, *labels.shape), np.float32) if want_probs else None)
                 continue
             model_frame = labels.shape == (self.resolution, self.resolution)
             if crop_mode == "none" or (crop_mode == "auto" and model_frame):
@@ -173,35 +190,62 @@ class Completer:
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
             small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
-            pred = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk], int(samples))
-            for (i, labels, crop), p in zip(chunk, pred):
-                back = resize_nearest(p, crop.size, crop.size).astype(np.int16)
-                results[i] = _paste(labels, back, crop)
+            pred, probs = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk],
+                                               int(samples), want_probs)
+            for j, (i, labels, crop) in enumerate(chunk):
+                back = resize_nearest(pred[j], crop.size, crop.size).astype(np.int16)
+                full = _paste(labels, back, crop)
+                results[i] = (full, self._paste_probs(labels, probs[j], crop) if want_probs else None)
             if on_batch is not None:
                 on_batch(len(chunk))
-        return results  # type: ignore[return-value]
+        return results
 
-    def _complete_voted(self, small: np.ndarray, steps, sampler, seeds: list[int], samples: int) -> np.ndarray:
-        """`samples` completions per map (sample k of map i seeded with (seeds[i], k)), then a per-cell vote."""
+    def _complete_voted(self, small: np.ndarray, steps, sampler, seeds: list[int], samples: int, want_probs: bool):
+        """`samples` completions per map (sample k of map i seeded with (seeds[i], k)), then a
+        per-cell vote; category probabilities averaged over the samples."""
         if samples == 1:
-            return self._complete_model_res(small, steps, sampler, seeds)
-        many = self._complete_model_res(np.repeat(small, samples, axis=0), steps, sampler,
-                                        [s * 1_009 + k for s in seeds for k in range(samples)])
-        return majority_vote(many.reshape(len(small), samples, *small.shape[1:]), CATEGORY_BASE + self.palette.n)
+            return self._complete_model_res(small, steps, sampler, seeds, want_probs)
+        many, probs = self._complete_model_res(np.repeat(small, samples, axis=0), steps, sampler,
+                                               [s * 1_009 + k for s in seeds for k in range(samples)], want_probs)
+        vote = majority_vote(many.reshape(len(small), samples, *small.shape[1:]), CATEGORY_BASE + self.palette.n)
+        if probs is not None:
+            probs = probs.reshape(len(small), samples, *probs.shape[1:]).mean(1)
+        return vote, probs
 
-    def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int]) -> np.ndarray:
-        """(B, R, R) label grids at model resolution -> completed grids, observed cells kept."""
-        codec = self.model.codec
+    def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int], want_probs: bool = False):
+        """(B, R, R) label grids at model resolution -> (completed grids with observed cells kept,
+        category probabilities (B, n, R, R) or None)."""
         inp = torch.from_numpy(small.astype(np.int64)).to(self.device)
-        mu_main, mu_guide = codec.main(inp), codec.guide(inp)
-        mu_main = mu_main.contiguous(memory_format=torch.channels_last)
-        mu_guide = None if mu_guide is None else mu_guide.contiguous(memory_format=torch.channels_last)
         # One generator per map, so batching does not change any map's result.
         gens = [torch.Generator().manual_seed(s) for s in seeds]
-        x, c = sample_chains(self.model, mu_main, mu_guide, steps, sampler, gens)
-        pred = codec.decode(x, c)
-        pred = torch.where(inp != UNKNOWN, inp, pred)
-        return pred.cpu().numpy().astype(np.int16)
+        extras = {} if want_probs else None
+        pred = predict_labels(self.model, inp, steps, sampler, gens, extras)
+        probs = self._category_probs(pred, extras.get("probs")).cpu().numpy() if want_probs else None
+        return pred.cpu().numpy().astype(np.int16), probs
+
+    def _category_probs(self, pred: torch.Tensor, class_probs: torch.Tensor | None) -> torch.Tensor:
+        """(B, n, R, R): the head's category probabilities, or the completion's one-hot categories."""
+        n = self.palette.n
+        if class_probs is None:
+            cats = torch.arange(CATEGORY_BASE, CATEGORY_BASE + n, device=pred.device)
+            return (pred[:, None] == cats[None, :, None, None]).float()
+        first = 1 if self.model.cfg.spec.main == "semantic" else CATEGORY_BASE  # semantic: white, then categories
+        return class_probs[:, first : first + n].float()
+
+    def _paste_probs(self, labels: np.ndarray, probs: np.ndarray, crop: Crop) -> np.ndarray:
+        n = self.palette.n
+        out = np.zeros((n, *labels.shape), np.float32)
+        window = np.stack([resize_nearest(p, crop.size, crop.size) for p in probs])
+        h, w = labels.shape
+        r0, c0 = max(crop.top, 0), max(crop.left, 0)
+        r1, c1 = min(crop.top + crop.size, h), min(crop.left + crop.size, w)
+        if r1 > r0 and c1 > c0:
+            out[:, r0:r1, c0:c1] = window[:, r0 - crop.top : r1 - crop.top, c0 - crop.left : c1 - crop.left]
+        observed = labels != UNKNOWN
+        out[:, observed] = 0.0
+        rows, cols = np.nonzero(observed & (labels >= CATEGORY_BASE))
+        out[labels[rows, cols] - CATEGORY_BASE, rows, cols] = 1.0
+        return out
 
     def _check(self, labels: np.ndarray) -> np.ndarray:
         labels = np.asarray(labels)

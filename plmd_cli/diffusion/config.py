@@ -15,6 +15,9 @@ SCHEDULES = ("cosine", "linear", "constant")
 FUSIONS = ("spade", "cnn", "attention")
 PREDICTIONS = ("x0", "noise")
 STAGES = ("obstacle", "semantic", "all")
+HEADS = ("image", "categorical")
+PRECISIONS = ("auto", "fp32", "bf16")
+T_SAMPLINGS = ("uniform", "late")
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
 
@@ -34,6 +37,7 @@ class NetConfig:
     guide_channels: int = 0  # 0 = unconditional on any guide
     fusion: str = "spade"
     fusion_hidden: int = 16
+    out_channels: int = 0  # 0 = in_channels (an image); a categorical head outputs one logit per class
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -56,6 +60,9 @@ ARCHITECTURES: dict[str, dict] = {
     "small": {"base": 16, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 8},
     "medium": {"base": 32, "mults": (1, 2, 2), "blocks": 1, "mid_blocks": 1, "fusion_hidden": 16},
     "paper": {"base": 32, "mults": (1, 2, 2, 4), "blocks": 2, "mid_blocks": 1, "fusion_hidden": 32},
+    # Four downsamplings: at 128 px the bottleneck is 8 x 8 and its 3 x 3 convs see the whole map,
+    # so a cell deep inside an unseen room still sees the observed rooms (small's field: ~40 px).
+    "deep": {"base": 16, "mults": (1, 2, 4, 8, 8), "blocks": 1, "mid_blocks": 2, "fusion_hidden": 16},
 }
 
 
@@ -63,6 +70,7 @@ ARCHITECTURES: dict[str, dict] = {
 class VariantSpec:
     main: str  # "semantic" | "combined"
     guide: str | None  # "obstacle" | "gray" | None
+    oneshot: bool = False  # no chain: one categorical prediction from the masked map (a baseline)
 
 
 VARIANTS: dict[str, VariantSpec] = {
@@ -70,7 +78,12 @@ VARIANTS: dict[str, VariantSpec] = {
     "ir-sde": VariantSpec(main="combined", guide=None),
     "no-obstacle": VariantSpec(main="semantic", guide=None),
     "strdiffusion": VariantSpec(main="combined", guide="gray"),
+    # The learned baseline a user would pick instead of diffusion: a per-cell classifier of the
+    # combined label map (PONI / PEANUT style), trained with cross-entropy on unknown cells.
+    "oneshot": VariantSpec(main="combined", guide=None, oneshot=True),
 }
+# Fields older checkpoints lack, with the value they were trained with.
+LEGACY_MODEL_FIELDS = {"head": "image"}
 CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
 
 
@@ -87,6 +100,11 @@ class ModelConfig:
     # What the UNet outputs before it becomes a noise estimate (see Denoiser): "x0" (default) or
     # "noise" (IR-SDE's raw parameterisation).
     prediction: str = "x0"
+    # "image": the UNet outputs a correction to x0 in colour space; "categorical": it outputs one
+    # logit per colour the chain can draw, x0_hat is the softmax mix of those palette colours, and
+    # training adds cross-entropy (diffusion/model.py, Denoiser). The oneshot variant is always
+    # categorical.
+    head: str = "image"
 
     def validate(self) -> "ModelConfig":
         """Every field checked; resolution 0 (a TrainConfig's "the dataset's") passes until resolved."""
@@ -105,21 +123,35 @@ class ModelConfig:
             raise PlmdError("T must be at least 1.")
         if self.prediction not in PREDICTIONS:
             raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
+        check_choice("head", self.head, HEADS)
+        if self.categorical and self.prediction != "x0":
+            raise PlmdError("a categorical head predicts x0; it cannot be combined with --prediction noise.")
         return self
+
+    @property
+    def categorical(self) -> bool:
+        return self.head == "categorical" or self.spec.oneshot
 
     @property
     def spec(self) -> VariantSpec:
         return VARIANTS[self.variant]
 
-    def guide_net_config(self) -> NetConfig | None:
+    def out_channels(self, kind: str, n_categories: int) -> int:
+        """What a net of this chain `kind` outputs: an image, or one logit per drawable class."""
+        if not self.categorical:
+            return CHANNELS[kind]
+        return {"semantic": n_categories + 1, "obstacle": 3}.get(kind, n_categories + 3)
+
+    def guide_net_config(self, n_categories: int) -> NetConfig | None:
         if self.spec.guide is None:
             return None
-        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0, **ARCHITECTURES[self.arch])
+        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0,
+                         out_channels=self.out_channels(self.spec.guide, n_categories), **ARCHITECTURES[self.arch])
 
-    def main_net_config(self) -> NetConfig:
+    def main_net_config(self, n_categories: int) -> NetConfig:
         g = CHANNELS[self.spec.guide] if self.spec.guide else 0
         return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion,
-                         **ARCHITECTURES[self.arch])
+                         out_channels=self.out_channels(self.spec.main, n_categories), **ARCHITECTURES[self.arch])
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -132,6 +164,8 @@ CHOICES = {
     "supervision": SUPERVISIONS,
     "loss_weight": ("x0", "uniform"),
     "loss": ("l2", "l1"),
+    "precision": PRECISIONS,
+    "t_sampling": T_SAMPLINGS,
 }
 
 
@@ -155,8 +189,10 @@ class TrainConfig:
     supervision: str = "target"  # "target" (paper: the map at step F) | "truth" (see torch_dataset)
     loss_weight: str = "x0"  # "x0" | "uniform" (see ml_loss)
     loss: str = "l2"  # "l2" | "l1" (IR-SDE's; see the module docstring)
+    ce_weight: float = 1.0  # categorical head: weight of the cross-entropy on unknown cells
+    t_sampling: str = "uniform"  # "late": t drawn with density rising linearly to T (the no-signal end)
     augment: bool = True
-    amp: bool = True  # CUDA only; ignored on CPU
+    precision: str = "auto"  # autocast: bf16 where the CPU/GPU supports it, fp16 on older GPUs, else fp32
     device: str = "auto"
     seed: int = 0
     ckpt_every: int = 500

@@ -8,6 +8,7 @@ A variant names what the main chain diffuses and what (if anything) guides it:
 | `ir-sde`       | combined label map    | none                               | w/o G_phi, IR-SDE|
 | `no-obstacle`  | semantic visual map   | none                               | w/o obstacle map |
 | `strdiffusion` | combined label map    | grayscale of the combined map      | StrDiffusion     |
+| `oneshot`      | combined label map, predicted in one step from the masked map (no chain) | - | a learned baseline |
 
 Images are float in [0, 1]; white is unknown. Decoding snaps each pixel to the nearest colour the
 representation can draw, so it never produces a colour outside the palette.
@@ -41,17 +42,31 @@ class Codec:
         gray = (colors @ torch.tensor([0.299, 0.587, 0.114]))[:, None]
         self.luts = {"combined": colors, "semantic": sem, "obstacle": obs, "gray": gray}
         k = colors.shape[0]
-        # Decoding candidates: (colours, label each decodes to).
+        # The classes each image kind can draw: (colour of each class, label it decodes to). They are
+        # the decoding candidates and the outputs of a categorical head.
         cats = torch.arange(CATEGORY_BASE, k)
         self.candidates = {
             "combined": (colors, torch.arange(k)),
             "semantic": (torch.cat([white[None], colors[CATEGORY_BASE:]]), torch.cat([torch.tensor([UNKNOWN]), cats])),
             "obstacle": (torch.stack([white, colors[FREE], colors[OBSTACLE]]), torch.tensor([UNKNOWN, FREE, OBSTACLE])),
+            "gray": (gray, torch.arange(k)),
+        }
+        # label -> class index of each kind (a category is an obstacle to the obstacle chain, and
+        # anything but a category is white to the semantic chain).
+        ident = torch.arange(k)
+        self.class_of = {
+            "combined": ident, "gray": ident,
+            "semantic": torch.where(ident >= CATEGORY_BASE, ident - CATEGORY_BASE + 1, 0),
+            "obstacle": torch.where(ident == UNKNOWN, 0, torch.where(ident == FREE, 1, 2)),
         }
 
     def image(self, labels: torch.Tensor, kind: str) -> torch.Tensor:
         lut = self.luts[kind].to(labels.device)
         return lut[labels.long()].permute(0, 3, 1, 2).contiguous()
+
+    def classes(self, labels: torch.Tensor, kind: str) -> torch.Tensor:
+        """Label grid (B, H, W) -> class index of each cell for a categorical head of `kind`."""
+        return self.class_of[kind].to(labels.device)[labels.long()]
 
     def main(self, labels: torch.Tensor) -> torch.Tensor:
         return self.image(labels, self.spec.main)
@@ -87,21 +102,40 @@ class Denoiser(nn.Module):
     770 for the default schedule), which it learns slowly; the x0 form starts from the best
     zero-knowledge guess (the masked map) and has a bounded target at every t. The training loss,
     sampling and the score are unchanged.
+
+    With a categorical head (`class_colors` given, (K, C)) the UNet outputs K logits per pixel and
+    x0_hat = softmax(logits) @ class_colors, a convex mix of the colours the chain can draw. The
+    SDE sees the same kind of x0 estimate, but the net can be taught with cross-entropy, which
+    gives rare classes (a bed among free cells) a gradient that a colour-space L2 barely does,
+    and its softmax is a per-cell class probability that goal finding can use directly.
     """
 
-    def __init__(self, unet: UNet, sde: MeanRevertingSDE, prediction: str = "x0"):
+    def __init__(self, unet: UNet, sde: MeanRevertingSDE, prediction: str = "x0",
+                 class_colors: torch.Tensor | None = None):
         super().__init__()
         self.unet = unet
         self.sde = sde
         self.prediction = prediction
+        self.categorical = class_colors is not None
+        if self.categorical:  # derived from the palette: not part of the saved weights
+            self.register_buffer("class_colors", class_colors.float(), persistent=False)
 
-    def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None,
+                with_logits: bool = False):
+        """The noise estimate of x_t; with `with_logits` also the class logits (None without a
+        categorical head). Logits come out in float32 whatever the autocast precision."""
         out = self.unet(xt, mu, t, guide).float()
+        logits = None
+        if self.categorical:
+            logits = out
+            out = torch.einsum("bkhw,kc->bchw", logits.softmax(1), self.class_colors) - mu.float()
         if self.prediction == "noise":
-            return out
-        if not torch.is_tensor(t) or t.ndim == 0:
-            t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
-        return self.sde.noise_from_state(xt.float(), mu.float() + out, mu.float(), t)
+            noise = out
+        else:
+            if not torch.is_tensor(t) or t.ndim == 0:
+                t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
+            noise = self.sde.noise_from_state(xt.float(), mu.float() + out, mu.float(), t)
+        return (noise, logits) if with_logits else noise
 
 
 # ---- the bundle --------------------------------------------------------------------------------
@@ -116,9 +150,14 @@ class PlmdModel(nn.Module):
         self.palette = palette
         self.codec = Codec(palette, cfg.spec)
         self.sde = MeanRevertingSDE(T=cfg.T, max_sigma=cfg.max_sigma, schedule=cfg.schedule, eps=cfg.eps)
-        gcfg = cfg.guide_net_config()
-        self.guide_net = Denoiser(UNet(gcfg), self.sde, cfg.prediction) if gcfg else None
-        self.main_net = Denoiser(UNet(cfg.main_net_config()), self.sde, cfg.prediction)
+        n, spec = palette.n, cfg.spec
+
+        def denoiser(net_cfg, kind):
+            colors = self.codec.candidates[kind][0] if cfg.categorical else None
+            return Denoiser(UNet(net_cfg), self.sde, cfg.prediction, colors)
+
+        self.guide_net = denoiser(cfg.guide_net_config(n), spec.guide) if spec.guide else None
+        self.main_net = denoiser(cfg.main_net_config(n), spec.main)
 
     @property
     def has_guide(self) -> bool:

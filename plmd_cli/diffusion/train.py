@@ -56,10 +56,10 @@ from plmd_cli.diffusion.checkpoint import (
     read_weights,
     save_checkpoint,
 )
-from plmd_cli.diffusion.device import resolve_device
-from plmd_cli.diffusion.config import STAGES, TrainConfig
+from plmd_cli.diffusion.device import autocast_dtype, precision_name, resolve_device
+from plmd_cli.diffusion.config import LEGACY_MODEL_FIELDS, STAGES, TrainConfig
 from plmd_cli.diffusion.model import PlmdModel
-from plmd_cli.diffusion.sample import sample_chains, sample_guide_chain
+from plmd_cli.diffusion.sample import predict_labels, sample_guide_chain
 from plmd_cli.labelmap import UNKNOWN
 
 # ---- distributed ------------------------------------------------------------------------------
@@ -128,7 +128,11 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
     idx = torch.randint(len(ds), (B,), generator=g)
     rot = torch.randint(4, (B,), generator=g)
     flip = torch.randint(2, (B,), generator=g)
-    t = torch.randint(1, model.sde.T + 1, (B,), generator=g)
+    T = model.sde.T
+    if cfg.t_sampling == "late":  # density rising linearly towards t = T, where x_t says least
+        t = torch.ceil(T * torch.rand(B, generator=g, dtype=torch.float64).sqrt()).long().clamp(1, T)
+    else:
+        t = torch.randint(1, T + 1, (B,), generator=g)
     c_main = model.codec.luts[model.cfg.spec.main].shape[1]
     noise_main = torch.randn((B, c_main, R, R), generator=g)
     noise_guide = z_guide = None
@@ -158,7 +162,16 @@ def x0_coefficient(sde, t: torch.Tensor) -> torch.Tensor:
     return sde.optimal_reverse_state(zeros, ones, zeros, t.cpu())[:, 0]
 
 
-def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0", norm: str = "l2") -> torch.Tensor:
+def masked_cross_entropy(logits: torch.Tensor, classes: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean cross-entropy over the cells where `mask` (B, H, W) is true (the unknown ones: the
+    observed cells are pasted back unchanged, so they need no teaching)."""
+    ce = torch.nn.functional.cross_entropy(logits.float(), classes, reduction="none")
+    m = mask.float()
+    return (ce * m).sum() / m.sum().clamp(min=1.0)
+
+
+def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0", norm: str = "l2",
+            head: dict | None = None) -> torch.Tensor:
     """Weighted distance between the reverse step at the predicted x0 and x*_{t-1} (module docstring).
 
     Both steps are x*_{t-1}, which is linear in x0, so their difference is b_t (x0_hat - x0) and is
@@ -166,15 +179,25 @@ def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "
     Per-t weights (paper eq. 3): "x0" divides b_t out, so every t counts as a mean x0 error -
     otherwise the late, noisiest steps, where the layout of unseen rooms is decided, get almost no
     gradient; "uniform" keeps b_t, IR-SDE's choice.
+
+    A categorical head (`head` = {"colors", "classes", "unknown", "ce_weight"}) has x0_hat =
+    softmax @ colors, read straight from its logits, and adds ce_weight x masked_cross_entropy.
     """
     xt = sde.sample_xt(x0, mu, t, noise)
-    pred = net(xt, mu, t, guide) if guide is not None else net(xt, mu, t)
-    x0_hat = sde.x0_from_noise(xt, pred.float(), mu, t)
+    args = (xt, mu, t) if guide is None else (xt, mu, t, guide)
+    if head is None:
+        x0_hat = sde.x0_from_noise(xt, net(*args).float(), mu, t)
+    else:
+        _, logits = net(*args, with_logits=True)
+        x0_hat = torch.einsum("bkhw,kc->bchw", logits.softmax(1), head["colors"])
     power = 2 if norm == "l2" else 1
     err = (x0_hat - x0).abs().pow(power).flatten(1).mean(1)
     if weighting == "uniform":
         err = err * x0_coefficient(sde, t).pow(power).to(err.device, err.dtype)
-    return err.mean()
+    loss = err.mean()
+    if head is not None and head["ce_weight"] > 0:
+        loss = loss + head["ce_weight"] * masked_cross_entropy(logits, head["classes"], head["unknown"])
+    return loss
 
 
 @torch.no_grad()
@@ -191,13 +214,23 @@ def guide_state_for_training(model: PlmdModel, batch: Batch, mode: str) -> torch
 
 
 def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, cfg: "TrainConfig") -> torch.Tensor:
-    sde, codec = model.sde, model.codec
+    sde, codec, spec = model.sde, model.codec, model.cfg.spec
+    kind = spec.guide if stage == "obstacle" else spec.main
+    unknown = batch.input == UNKNOWN
+    if spec.oneshot:  # one prediction from the masked map: x_t = mu at t = T, nothing to denoise
+        mu = codec.image(batch.input, kind)
+        _, logits = net(mu, mu, torch.full_like(batch.t, sde.T), with_logits=True)
+        return masked_cross_entropy(logits, codec.classes(batch.target, kind), unknown)
+    head = None
+    if model.cfg.categorical:
+        head = {"colors": codec.candidates[kind][0].to(batch.target.device), "unknown": unknown,
+                "classes": codec.classes(batch.target, kind), "ce_weight": cfg.ce_weight}
     if stage == "obstacle":
         return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide,
-                       weighting=cfg.loss_weight, norm=cfg.loss)
+                       weighting=cfg.loss_weight, norm=cfg.loss, head=head)
     guide = guide_state_for_training(model, batch, cfg.guide_state) if model.has_guide else None
     return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide,
-                   weighting=cfg.loss_weight, norm=cfg.loss)
+                   weighting=cfg.loss_weight, norm=cfg.loss, head=head)
 
 
 # ---- validation -------------------------------------------------------------------------------
@@ -232,8 +265,7 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
         c = sample_guide_chain(model, codec.guide(inp), cfg.val_steps, "sde", gen)
         psnr = masked_psnr(c, codec.guide(target), unknown)
     else:
-        x, c = sample_chains(model, codec.main(inp), codec.guide(inp), cfg.val_steps, "sde", gen)
-        labels = torch.where(inp != UNKNOWN, inp, codec.decode(x, c))
+        labels = predict_labels(model, inp, cfg.val_steps, "sde", gen)
         psnr = masked_psnr(codec.image(labels, "combined"), codec.image(target, "combined"), unknown)
         preview = torch.cat([codec.image(inp, "combined"), codec.image(labels, "combined"),
                              codec.image(target, "combined")], dim=3)  # rows: input | prediction | target
@@ -301,8 +333,9 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
             raise PlmdError(f"--resume: {out} holds no checkpoint to resume from; drop --resume to start fresh.")
         return summary, {}
     ck = read_checkpoint_config(out)
-    if ck["model"] != model.cfg.to_dict():
-        diff = sorted(k for k in ck["model"] if ck["model"][k] != model.cfg.to_dict().get(k))
+    recorded = {**LEGACY_MODEL_FIELDS, **ck["model"]}
+    if recorded != model.cfg.to_dict():
+        diff = sorted(k for k in recorded if recorded[k] != model.cfg.to_dict().get(k))
         raise PlmdError(f"{out} was trained with a different model configuration ({', '.join(diff)}); use another --out.")
     check_palette(ck, out, model.palette)
     state = read_weights(out, ck)
@@ -350,10 +383,13 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
         p.requires_grad_(True)
     model.eval()
     net.train()
+    # channels_last lets oneDNN skip a layout conversion around every conv (CPU and GPU).
+    net.to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, betas=cfg.betas)
-    use_amp = cfg.amp and dist.device.type == "cuda"
-    amp_dtype = torch.bfloat16 if use_amp and torch.cuda.is_bf16_supported() else torch.float16
-    scaler = torch.amp.GradScaler("cuda", enabled=use_amp and amp_dtype == torch.float16)
+    amp_dtype = autocast_dtype(cfg.precision, dist.device)
+    use_amp = amp_dtype is not None
+    summary["precision"] = precision_name(amp_dtype)
+    scaler = torch.amp.GradScaler("cuda", enabled=amp_dtype == torch.float16)
     step0 = 0
     info = summary["stages"].setdefault(stage, {"steps_done": 0, "done": False, "history": []})
     if resume_state is not None:
@@ -376,7 +412,7 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
     losses: list[float] = []
     for step in range(step0, cfg.steps):
         batch = draw_batch(ds, model, cfg, stage, step, dist)
-        with torch.autocast(dist.device.type, dtype=amp_dtype, enabled=use_amp):
+        with torch.autocast(dist.device.type, dtype=amp_dtype or torch.bfloat16, enabled=use_amp):
             loss = stage_loss(model, train_net, stage, batch, cfg)
         opt.zero_grad(set_to_none=True)
         scaler.scale(loss).backward()

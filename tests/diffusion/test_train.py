@@ -128,9 +128,9 @@ DDP_SCRIPT = textwrap.dedent('''
         real = tr._train_stage
         def spy(cfg, dist, ds, val, model, ema_model, stage, summary, start, cb):
             real(cfg, dist, ds, val, model, ema_model, stage, summary, start, cb)
-            captured.update({k: v.detach().clone() for k, v in model.guide_net.state_dict().items()})
+            captured.update({k: v.detach().contiguous().clone() for k, v in model.guide_net.state_dict().items()})
         tr._train_stage = spy
-        tr.train(tr.TrainConfig.from_flat(data=data, out=out, arch="tiny", T=20, stage="obstacle", steps=3, batch_size=4,
+        tr.train(tr.TrainConfig.from_flat(data=data, out=out, arch="tiny", T=20, stage="obstacle", steps=3, batch_size=4, precision="fp32",
                                 ckpt_every=10**6, val_every=10**6, device="cpu"))
         save_file(captured, os.path.join(out, f"rank{rank}.safetensors"))
         torch.distributed.destroy_process_group()
@@ -151,7 +151,7 @@ def test_ddp_two_ranks_match_each_other_and_single_process(tiny_dataset, tmp_pat
     assert proc.returncode == 0, proc.stderr[-3000:]
     r0, r1 = load_file(str(out / "rank0.safetensors")), load_file(str(out / "rank1.safetensors"))
     single_out = tmp_path / "single"
-    train(_cfg(tiny_dataset, single_out, stage="obstacle", steps=3, batch_size=4))
+    train(_cfg(tiny_dataset, single_out, stage="obstacle", steps=3, batch_size=4, precision="fp32"))  # bf16 sums in another order per rank
     single = torch.load(single_out / "train_state.pt", weights_only=True)["net"]
     for k in r0:
         assert torch.equal(r0[k], r1[k]), k  # ranks identical

@@ -88,7 +88,7 @@ class UNet(nn.Module):
             self.upsamples.append(nn.Conv2d(cur, nxt, 3, padding=1) if i > 0 else nn.Identity())
             if i > 0:
                 cur = nxt
-        self.out = nn.Conv2d(cur, cfg.in_channels, 3, padding=1)
+        self.out = nn.Conv2d(cur, cfg.out_channels or cfg.in_channels, 3, padding=1)
         self.levels = len(ch)
 
     def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None) -> torch.Tensor:
