@@ -69,7 +69,7 @@ def main() -> None:
         nav = scene.navigable
         per_house.append({
             "house": scene.name,
-            "navigable_m2": round(float(nav.sum()) * scene.grid.resolution_m ** 2, 1),
+            "navigable_m2": round(float(nav.sum()) * scene.grid.metres_per_pixel ** 2, 1),
             "explored_fraction": round(float((mapper.explored & nav).sum() / nav.sum()), 4),
             "obstacle_iou": round(obstacle_iou(built, truth), 4),
             # the true map draws doorways closed (the lintel above them counts as an obstacle);

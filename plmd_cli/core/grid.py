@@ -16,7 +16,7 @@ import numpy as np
 class GridSpec:
     height: int = 480
     width: int = 480
-    resolution_m: float = 0.05
+    metres_per_pixel: float = 0.05
     origin_x: float = 0.0
     origin_y: float = 0.0
 
@@ -26,16 +26,16 @@ class GridSpec:
 
     def world_to_cell(self, x, y):
         """World metres -> integer (row, col); works on scalars and arrays. May be out of bounds."""
-        col = np.floor((np.asarray(x, dtype=np.float64) - self.origin_x) / self.resolution_m)
-        row = np.floor((np.asarray(y, dtype=np.float64) - self.origin_y) / self.resolution_m)
+        col = np.floor((np.asarray(x, dtype=np.float64) - self.origin_x) / self.metres_per_pixel)
+        row = np.floor((np.asarray(y, dtype=np.float64) - self.origin_y) / self.metres_per_pixel)
         if np.ndim(row) == 0:
             return int(row), int(col)
         return row.astype(np.int64), col.astype(np.int64)
 
     def cell_to_world(self, row, col):
         """Cell centre in world metres."""
-        x = self.origin_x + (np.asarray(col, dtype=np.float64) + 0.5) * self.resolution_m
-        y = self.origin_y + (np.asarray(row, dtype=np.float64) + 0.5) * self.resolution_m
+        x = self.origin_x + (np.asarray(col, dtype=np.float64) + 0.5) * self.metres_per_pixel
+        y = self.origin_y + (np.asarray(row, dtype=np.float64) + 0.5) * self.metres_per_pixel
         if np.ndim(x) == 0:
             return float(x), float(y)
         return x, y
@@ -49,11 +49,7 @@ class GridSpec:
         return {
             "height": self.height,
             "width": self.width,
-            "resolution_m": self.resolution_m,
+            "metres_per_pixel": self.metres_per_pixel,
             "origin_x": self.origin_x,
             "origin_y": self.origin_y,
         }
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "GridSpec":
-        return cls(**{k: d[k] for k in ("height", "width", "resolution_m", "origin_x", "origin_y")})

@@ -180,7 +180,7 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
     records = []
     for t in sorted(s for s in snaps if s < cfg.steps):
         records += snapshot_pairs(writer, unit, t, snaps[t], target, truth, cfg,
-                                  [cfg.seed, ref.index, episode, t], base, scene.grid.resolution_m)
+                                  [cfg.seed, ref.index, episode, t], base, scene.grid.metres_per_pixel)
     writer.finish_unit(unit, records)
     nav = getattr(scene, "navigable", None)
     return {"unit": unit, "pairs": len(records),

@@ -11,13 +11,14 @@ from plmd_cli.labelmap import UNKNOWN, observed_mask
 
 def snapshot_pairs(writer, unit: str, step: int, snapshot: np.ndarray, target: np.ndarray,
                    truth: np.ndarray | None, cfg, seed_key: list[int], base: dict,
-                   cell_m: float | None = None) -> list[dict]:
+                   source_metres_per_pixel: float | None = None) -> list[dict]:
     """Write the pairs (input = mask_t * target, target, truth) of one snapshot; return their records.
 
     View 0 is unrotated; views 1..cfg.augment-1 get a random rotation + flip drawn from
     `seed_key + [a]`, so the bytes do not depend on the order units run in. Pairs whose input
-    has fewer than cfg.min_pixels observed pixels are dropped. `cell_m` (source cell size) lets
-    each record carry its own metres_per_pixel: crops differ in size before they are resized.
+    has fewer than cfg.min_pixels observed pixels are dropped. `source_metres_per_pixel` (the
+    snapshot's cell size) lets each record carry its own metres_per_pixel: crops differ in size
+    before they are resized.
     """
     valid = observed_mask(target)
     inp_full = np.where(observed_mask(snapshot), target, UNKNOWN).astype(np.int16)
@@ -34,8 +35,8 @@ def snapshot_pairs(writer, unit: str, step: int, snapshot: np.ndarray, target: n
         pid = f"{unit}_t{step:04d}_a{a}"
         rec = {"id": pid, **base, "step": step, "aug": a, "angle_deg": round(view.angle_deg, 4), "flip": view.flip,
                "observed_fraction": round(n_in / max(1, int((tgt != UNKNOWN).sum())), 4)}
-        if cell_m is not None:
-            rec["metres_per_pixel"] = round(crop_side_cells(valid, view, cfg.crop_margin) * cell_m / cfg.resolution, 6)
+        if source_metres_per_pixel is not None:
+            rec["metres_per_pixel"] = round(crop_side_cells(valid, view, cfg.crop_margin) * source_metres_per_pixel / cfg.resolution, 6)
         rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
         records.append(rec)
     return records

@@ -143,7 +143,7 @@ class FrontierExplorer:
         self.goal = goal
 
     def _cells(self, metres: float) -> int:
-        return int(round(metres / self.mapper.grid.resolution_m))
+        return int(round(metres / self.mapper.grid.metres_per_pixel))
 
     def _retire_goal(self, radius_m: float) -> None:
         if self.goal is None:
@@ -193,7 +193,7 @@ class FrontierExplorer:
         d = np.where(front, dist, np.inf)
         if not np.isfinite(d).any():
             return None
-        min_cells = self.config.min_goal_distance_m / self.mapper.grid.resolution_m
+        min_cells = self.config.min_goal_distance_m / self.mapper.grid.metres_per_pixel
         # Turning costs steps too: add the turns needed to face the goal, in forward-step units,
         # so that of two similar frontiers the one ahead wins and the agent does not flip-flop.
         rows, cols = np.indices(d.shape)
@@ -209,7 +209,7 @@ class FrontierExplorer:
             # unseen room beats a sliver of unknown behind a sofa at the same distance.
             from scipy import ndimage
 
-            k = 2 * int(round(self.config.gain_radius_m / self.mapper.grid.resolution_m)) + 1
+            k = 2 * int(round(self.config.gain_radius_m / self.mapper.grid.metres_per_pixel)) + 1
             unknown = ~fill_small_holes(explored, self.config.max_hole_cells)
             gain = ndimage.uniform_filter(unknown.astype(np.float32), size=k, mode="constant") * (k * k)
             cost = cost - self.config.gain_weight * gain
@@ -222,7 +222,7 @@ class FrontierExplorer:
     def _mark_collision(self, pose: Pose) -> None:
         """Block the centre positions the failed step aimed at (something the camera missed:
         too low, too high or too thin for the obstacle band), a small patch 2/3 to 1 step ahead."""
-        res = self.mapper.grid.resolution_m
+        res = self.mapper.grid.metres_per_pixel
         step = self.agent.forward_step_m
         half_w = self.config.collision_half_width_cells
         c, s = math.cos(pose.heading), math.sin(pose.heading)

@@ -197,11 +197,11 @@ class SemanticMapper:
         img_x, img_y = img_x.reshape(h, w), img_y.reshape(h, w)
         x0, y0, x1, y1 = img_x[:-1], img_y[:-1], img_x[1:], img_y[1:]
         gap = np.hypot(x1 - x0, y1 - y0)
-        ok = np.isfinite(gap) & (gap > self.grid.resolution_m) & (gap <= cfg.floor_gap_max_m)
+        ok = np.isfinite(gap) & (gap > self.grid.metres_per_pixel) & (gap <= cfg.floor_gap_max_m)
         if not ok.any():
             return np.zeros(0, dtype=np.int64)
         x0, y0, x1, y1, gap = x0[ok], y0[ok], x1[ok], y1[ok], gap[ok]
-        n_max = int(np.ceil(cfg.floor_gap_max_m / (self.grid.resolution_m / 2)))
+        n_max = int(np.ceil(cfg.floor_gap_max_m / (self.grid.metres_per_pixel / 2)))
         t = (np.arange(1, n_max) / n_max)[None, :]
         keep = (t * gap[:, None]) < gap[:, None]  # all samples lie strictly inside the segment
         sx = (x0[:, None] + t * (x1 - x0)[:, None])[keep]
@@ -215,7 +215,7 @@ class SemanticMapper:
         self.pose = pose
         m = self.map_tensor
         r, c = self.grid.world_to_cell(pose.x, pose.y)
-        rad = max(1, int(round(self.config.agent_radius_m / self.grid.resolution_m)))
+        rad = max(1, int(round(self.config.agent_radius_m / self.grid.metres_per_pixel)))
         m[self.CURRENT_CHANNEL] = 0.0
         stamp_disc(m[self.CURRENT_CHANNEL], (r, c), rad, 1.0)
         stamp_disc(m[self.EXPLORED_CHANNEL], (r, c), rad, 1.0)

@@ -137,7 +137,7 @@ def _jsonable_float(x: float | None):
     return float(x)
 
 
-def goal_hits(pred, inp, ref, palette, goals, mpp, cfg: EvaluateConfig) -> dict:
+def goal_hits(pred, inp, ref, palette, goals, metres_per_pixel, cfg: EvaluateConfig) -> dict:
     """{goal: hit} for goals the reference holds but the input does not show."""
     out = {}
     for goal in goals:
@@ -149,15 +149,15 @@ def goal_hits(pred, inp, ref, palette, goals, mpp, cfg: EvaluateConfig) -> dict:
             continue
         res = localize(pred, palette, goal, config=LocalizeConfig(min_cluster_size=cfg.min_cluster_size))
         best = (res.best.row, res.best.col) if res.best else None
-        out[palette.categories[k]] = bool(goal_hit(best, ref, lab, mpp, cfg.hit_radius_m))
+        out[palette.categories[k]] = bool(goal_hit(best, ref, lab, metres_per_pixel, cfg.hit_radius_m))
     return out
 
 
-def score_prediction(pred, inp, ref, ref_rgb, region, palette, mpp, cfg) -> dict:
+def score_prediction(pred, inp, ref, ref_rgb, region, palette, metres_per_pixel, cfg) -> dict:
     m = map_metrics(pred, ref, labels_to_rgb(pred, palette), ref_rgb, region, cfg.boundary_tolerance)
     rec = {k: _jsonable_float(finite_psnr(v) if k.startswith("psnr") else v) for k, v in m.items()}
     rec["identical_region"] = m["psnr"] == math.inf
-    rec["goal_hits"] = goal_hits(pred, inp, ref, palette, cfg.goals, mpp, cfg)
+    rec["goal_hits"] = goal_hits(pred, inp, ref, palette, cfg.goals, metres_per_pixel, cfg)
     return rec
 
 
@@ -234,7 +234,7 @@ def _load_completer(checkpoint: str, ds: Dataset):
     return Completer.load(checkpoint, device="cpu", palette=ds.palette)
 
 
-def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, index, completer, examples_dir) -> dict:
+def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completer, examples_dir) -> dict:
     """Predict with every variant and score each prediction; writes example PNGs when asked."""
     t0 = time.perf_counter()
     inp = ds.read(pair, "input")
@@ -245,7 +245,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
     preds: dict[str, np.ndarray] = {}
     record = {"id": pair["id"], "scene": pair.get("scene"), "reference": kind,
               "observed_fraction": float((inp != UNKNOWN).mean()), "region_cells": int(region.sum()),
-              "metres_per_pixel": mpp,
+              "metres_per_pixel": metres_per_pixel,
               "variants": {}}
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
     for v in variants:
@@ -271,7 +271,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, mpp: float, 
             )
             if pred.shape != inp.shape:
                 raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")
-        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, mpp, cfg)
+        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, metres_per_pixel, cfg)
         rec["seconds"] = time.perf_counter() - tv
         record["variants"][v] = rec
         preds[v] = pred

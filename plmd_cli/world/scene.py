@@ -69,7 +69,7 @@ def grid_for_bounds(x0: float, y0: float, x1: float, y1: float, res: float = RES
     oy = math.floor((y0 - margin) / res) * res
     w = int(math.ceil((x1 + margin - ox) / res))
     h = int(math.ceil((y1 + margin - oy) / res))
-    return GridSpec(height=h, width=w, resolution_m=res, origin_x=round(ox, 6), origin_y=round(oy, 6))
+    return GridSpec(height=h, width=w, metres_per_pixel=res, origin_x=round(ox, 6), origin_y=round(oy, 6))
 
 
 def _cells(grid: GridSpec, pts: np.ndarray):
@@ -176,8 +176,8 @@ class Scene:
         vertical = np.abs(nz_f) < 0.1
         f_area = np.nonzero(useful & ~vertical)[0]
         f_vert = np.nonzero(useful & vertical)[0]
-        pa, ta = sample_triangles(self.triangles[f_area], g.resolution_m * 0.7)  # <= 1 cell between samples
-        pv, tv = sample_edges(self.triangles[f_vert], g.resolution_m / 2)
+        pa, ta = sample_triangles(self.triangles[f_area], g.metres_per_pixel * 0.7)  # <= 1 cell between samples
+        pv, tv = sample_edges(self.triangles[f_vert], g.metres_per_pixel / 2)
         pts = np.concatenate([pa, pv])
         tri = np.concatenate([f_area[ta], f_vert[tv]])
         # Surfaces lying exactly on a cell border (5 cm-aligned walls) must not bleed into the
@@ -206,8 +206,8 @@ class Scene:
         self.floor = floor
         self.obstacle = body
         self.map_obstacle = map_obstacle
-        clearance = ndimage.distance_transform_edt(~body) * g.resolution_m
-        free = floor & (clearance >= self.agent_radius_m + g.resolution_m / 2)
+        clearance = ndimage.distance_transform_edt(~body) * g.metres_per_pixel
+        free = floor & (clearance >= self.agent_radius_m + g.metres_per_pixel / 2)
         lab, n = ndimage.label(free)
         if n == 0:
             raise PlmdError(f"scene {self.name!r} has no navigable floor for a {self.agent_radius_m} m agent; check that the floor is at z = 0 with z up.")
@@ -304,9 +304,9 @@ class Scene:
             for r, c in key:
                 phi[r, c] = -1.0  # the zero contour passes half a cell around each target
             phi = np.ma.MaskedArray(phi, ~self.navigable)
-            d = skfmm.distance(phi, dx=self.grid.resolution_m)
+            d = skfmm.distance(phi, dx=self.grid.metres_per_pixel)
             field_ = np.where(np.ma.getmaskarray(d), np.inf, np.ma.getdata(d))
-            field_ = np.where(field_ < 0, 0.0, field_ + self.grid.resolution_m / 2)
+            field_ = np.where(field_ < 0, 0.0, field_ + self.grid.metres_per_pixel / 2)
             for r, c in key:
                 field_[r, c] = 0.0
             out = np.where(self.navigable, field_, np.inf)
@@ -338,7 +338,7 @@ class Scene:
             "name": self.name, "source": self.source, "grid": self.grid.to_dict(),
             "triangles": int(len(self.triangles)), "instances": len(self.instances),
             "categories": dict(sorted(Counter(i.category for i in self.instances if i.category).items())),
-            "navigable_m2": round(float(self.navigable.sum()) * self.grid.resolution_m**2, 2),
+            "navigable_m2": round(float(self.navigable.sum()) * self.grid.metres_per_pixel**2, 2),
             "rooms": list(self.room_names),
         }
 
@@ -349,7 +349,7 @@ class Scene:
         half_vfov = math.atan(math.tan(math.radians(sensor.hfov_deg) / 2) * sensor.height / sensor.width)
         half_hfov = math.radians(sensor.hfov_deg) / 2
         g = self.grid
-        pad = int(math.ceil(VIEW_RADIUS_M / g.resolution_m)) + 1
+        pad = int(math.ceil(VIEW_RADIUS_M / g.metres_per_pixel)) + 1
         for ins in self.instances:
             ins.view_points = []
             if ins.category is None or ins.id not in self._inst_points:
@@ -361,7 +361,7 @@ class Scene:
             c0, c1 = max(fc.min() - pad, 0), min(fc.max() + pad + 1, g.width)
             win = np.ones((r1 - r0, c1 - c0), bool)
             win[fr - r0, fc - c0] = False
-            dist = ndimage.distance_transform_edt(win) * g.resolution_m
+            dist = ndimage.distance_transform_edt(win) * g.metres_per_pixel
             cand = (dist <= VIEW_RADIUS_M) & self.navigable[r0:r1, c0:c1]
             rr, cc = np.nonzero(cand)
             keep = ((rr + r0) % stride == 0) & ((cc + c0) % stride == 0)

@@ -96,7 +96,7 @@ def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str]
             canon.append(c)
     scene_cats = list(palette.categories) + [c for c in canon if c not in palette.categories]
     C, H, W = onehot.shape
-    res = grid.resolution_m
+    res = grid.metres_per_pixel
     # One label per cell: the last category channel wins over earlier ones and over floor.
     cat_of = np.full((H, W), -1, np.int64)
     for k in range(1, C):

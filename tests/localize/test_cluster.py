@@ -135,7 +135,7 @@ def test_semexp_palette_and_map_tensor_input():
 def test_world_coordinates_come_from_the_grid_spec():
     g = free_map(40)
     disk(g, 10, 30, 4, label("bed"))
-    grid = GridSpec(height=40, width=40, resolution_m=0.05, origin_x=-1.0, origin_y=2.0)
+    grid = GridSpec(height=40, width=40, metres_per_pixel=0.05, origin_x=-1.0, origin_y=2.0)
     c = localize_goal(g, PAL, "bed", grid=grid)[0]
     assert c.world_xy == pytest.approx(grid.cell_to_world(c.row, c.col))
     assert c.world_xy == pytest.approx((-1.0 + 30.5 * 0.05, 2.0 + 10.5 * 0.05))

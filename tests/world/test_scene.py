@@ -18,7 +18,7 @@ def test_scene_api_shapes(house_scene):
     s = house_scene
     pal = load_palette("plmd")
     assert s.categories == list(pal.categories)
-    assert s.grid.resolution_m == 0.05 and s.navigable.shape == s.grid.shape and s.navigable.dtype == bool
+    assert s.grid.metres_per_pixel == 0.05 and s.navigable.shape == s.grid.shape and s.navigable.dtype == bool
     assert [i.id for i in s.instances] == list(range(1, len(s.instances) + 1))
     labels = s.topdown_labels(pal)
     assert labels.dtype == np.int16 and labels.shape == s.grid.shape
@@ -58,7 +58,7 @@ def _grid_dijkstra(s, a, b) -> float:
         i0 = idx[max(0, -dr) : H - max(0, dr), max(0, -dc) : W - max(0, dc)]
         i1 = idx[max(0, dr) :, max(0, dc) :][: src.shape[0], : src.shape[1]] if dc >= 0 else idx[dr:, : W + dc][: src.shape[0], : src.shape[1]]
         m = src & dst
-        rows.append(i0[m]); cols.append(i1[m]); w.append(np.full(m.sum(), math.hypot(dr, dc) * s.grid.resolution_m))
+        rows.append(i0[m]); cols.append(i1[m]); w.append(np.full(m.sum(), math.hypot(dr, dc) * s.grid.metres_per_pixel))
     g = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(H * W, H * W)).tocsr()
     ra, ca = s.grid.world_to_cell(*a)
     rb, cb = s.grid.world_to_cell(*b)

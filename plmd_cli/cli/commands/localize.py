@@ -58,13 +58,13 @@ def register(app: typer.Typer) -> None:
             raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
         labels = read_label_map(pred, pal, snap=snap)
         h, wd = labels.shape
-        grid = GridSpec(height=h, width=wd, resolution_m=metres_per_pixel) if metres_per_pixel else None
+        grid = GridSpec(height=h, width=wd, metres_per_pixel=metres_per_pixel) if metres_per_pixel else None
 
         reference_rc = None
         if from_ is not None:
             x, y = parse_point(from_)
             if grid is not None:
-                reference_rc = (y / grid.resolution_m, x / grid.resolution_m)
+                reference_rc = (y / grid.metres_per_pixel, x / grid.metres_per_pixel)
             else:
                 reference_rc = (y, x)
             if not (0 <= reference_rc[0] < h and 0 <= reference_rc[1] < wd):
