@@ -6,7 +6,9 @@ checkpoint's config.json holds `ModelConfig.to_dict()`, from which the model is 
 
 from __future__ import annotations
 
+import os
 from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.store import SUPERVISIONS
@@ -238,3 +240,16 @@ class TrainConfig:
                 raise PlmdError(f"variant '{self.model.variant}' has no obstacle/guide network; use --stage semantic or all.")
             return ["semantic"]
         return ["obstacle", "semantic"] if self.stage == "all" else [self.stage]
+
+
+# The shipped model that every command uses when no --checkpoint is given (PLMD_CHECKPOINT overrides).
+DEFAULT_CHECKPOINT = "plmd-small-h60"
+
+
+def default_checkpoint_dir() -> Path:
+    """The checkpoint folder used when none is named: $PLMD_CHECKPOINT, else the shipped default in
+    the repository's checkpoints/ folder (next to the plmd_cli package)."""
+    env = os.environ.get("PLMD_CHECKPOINT")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[2] / "checkpoints" / DEFAULT_CHECKPOINT

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
     def complete_cmd(
         src: Annotated[Path, typer.Argument(help="Partial visual label map (white = unknown), a map tensor, or a folder of them.")],
         out: Annotated[Path, typer.Option("--out", help="Completed label map PNG (a folder when IN is a folder).")],
-        checkpoint: Annotated[Path, typer.Option("--checkpoint", help="Checkpoint folder from `plmd train`.")],
+        checkpoint: Annotated[Optional[Path], typer.Option("--checkpoint", help="Checkpoint folder from `plmd train` (default: the shipped model, or $PLMD_CHECKPOINT).")] = None,
         steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default T; fewer = strided schedule).")] = None,
         sampler: Annotated[str, typer.Option(help="sde (stochastic) | ode (deterministic).")] = "sde",
         samples: Annotated[int, typer.Option(min=1, help="Completions drawn per map; >1 keeps each cell's most frequent label.")] = 1,
@@ -33,6 +33,9 @@ def register(app: typer.Typer) -> None:
         json_output: JsonOpt = False,
     ) -> None:
         """Fill the unknown cells of partial label maps; observed cells are kept exactly."""
+        from plmd_cli.diffusion.config import default_checkpoint_dir
+
+        checkpoint = checkpoint or default_checkpoint_dir()
         from plmd_cli.diffusion.complete import Completer
         from plmd_cli.labelmap import labels_to_tensor, read_label_map, write_label_map, write_map_tensor
         from plmd_cli.labelmap.io import TENSOR_SUFFIXES
