@@ -3,6 +3,10 @@
 config.json is written last and records the sha256 of the other two files, so a folder whose
 writing was interrupted (or whose files were swapped or damaged) fails loading with one clear
 PlmdError instead of being half-trusted.
+
+The only module that reads checkpoint folders. Reading a folder's config (read_checkpoint_config,
+checkpoint_identity) needs no torch, so reports can describe checkpoints cheaply; torch and
+safetensors are imported where weights are touched.
 """
 
 from __future__ import annotations
@@ -12,17 +16,18 @@ import json
 import os
 from pathlib import Path
 
-import torch
-from safetensors import SafetensorError
-from safetensors.torch import load as st_load
-from safetensors.torch import save as st_save
+from typing import TYPE_CHECKING
 
 from plmd_cli import __version__
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes, atomic_write_json, sha256_bytes, sha256_file
-from plmd_cli.diffusion.config import LEGACY_MODEL_FIELDS
-from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.diffusion.config import LEGACY_MODEL_FIELDS, ModelConfig
 from plmd_cli.labelmap import Palette, load_palette, load_recorded_palette
+
+if TYPE_CHECKING:
+    import torch
+
+    from plmd_cli.diffusion.model import PlmdModel
 
 CHECKPOINT_FORMAT = "plmd-checkpoint"
 CHECKPOINT_FORMAT_VERSION = 1
@@ -45,6 +50,9 @@ def save_checkpoint(
     train_state: dict | None = None,
 ) -> Path:
     """Write the folder; `model` should carry the EMA weights."""
+    import torch
+    from safetensors.torch import save as st_save
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     weights = st_save(model_state(model), metadata={"format": CHECKPOINT_FORMAT})
@@ -142,6 +150,13 @@ def read_checkpoint_config(path: str | os.PathLike) -> dict:
     return cfg
 
 
+def checkpoint_identity(path: str | os.PathLike) -> dict:
+    """What a run record needs to name a checkpoint: path, weights sha256 and model settings."""
+    cfg = read_checkpoint_config(path)
+    return {"checkpoint": str(path), "checkpoint_sha256": cfg.get("files", {}).get(WEIGHTS),
+            "model": {**LEGACY_MODEL_FIELDS, **cfg.get("model", {})}, "precision": cfg.get("training", {}).get("precision")}
+
+
 def _check_file(path: Path, cfg: dict, name: str) -> None:
     want = cfg.get("files", {}).get(name)
     if not (path / name).is_file():
@@ -165,6 +180,8 @@ def check_palette(cfg: dict, path: Path, palette: str | Palette | None = None) -
 
 def load_checkpoint(path: str | os.PathLike, device: str | torch.device = "cpu", palette=None) -> tuple[PlmdModel, dict]:
     """(model with the EMA weights, in eval mode, config dict); every problem is a PlmdError."""
+    from plmd_cli.diffusion.model import PlmdModel
+
     path = Path(path)
     cfg = read_checkpoint_config(path)
     model = PlmdModel(model_config_of(cfg, path), check_palette(cfg, path, palette))
@@ -181,6 +198,9 @@ def model_config_of(cfg: dict, path: Path) -> ModelConfig:
 
 def read_weights(path: str | os.PathLike, cfg: dict) -> dict[str, torch.Tensor]:
     """model.safetensors, checked against config.json's checksum: {"main.<param>" | "guide.<param>": tensor}."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load as st_load
+
     path = Path(path)
     _check_file(path, cfg, WEIGHTS)
     try:
@@ -206,6 +226,8 @@ def load_model_state(model: PlmdModel, state: dict[str, torch.Tensor], where, ne
 
 
 def load_train_state(path: str | os.PathLike, cfg: dict) -> dict:
+    import torch
+
     path = Path(path)
     _check_file(path, cfg, TRAIN_STATE)
     try:

@@ -5,12 +5,14 @@ from plmd_cli.localize.cluster import (
     GoalCandidate,
     LocalizationResult,
     LocalizeConfig,
+    ProbabilityConfig,
     goal_pixel_mask,
     localize,
     localize_goal,
+    localize_probability,
 )
 
 __all__ = [
-    "ClusterWeights", "GoalCandidate", "LocalizationResult", "LocalizeConfig",
-    "goal_pixel_mask", "localize", "localize_goal",
+    "ClusterWeights", "GoalCandidate", "LocalizationResult", "LocalizeConfig", "ProbabilityConfig",
+    "goal_pixel_mask", "localize", "localize_goal", "localize_probability",
 ]

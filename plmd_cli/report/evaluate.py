@@ -4,18 +4,23 @@ For every pair of a split: the input (masked map), the reference (the scene's tr
 when the dataset has it, else the explored `target`), and one prediction per variant:
 
 - plmd            the completion model (needs a checkpoint)
+- oneshot         the learned baseline: a one-step per-cell classifier (`plmd train --variant
+                  oneshot` on the same data), what a user would pick instead of diffusion
 - unknown         unknown cells left unknown (the input itself): the floor
 - free            unknown cells filled as free space
 - nn_top1         nearest-neighbour retrieval of a TRAIN target using only the observed region
                   (fraction of observed cells whose label differs), pasted into the unknown cells
 - nn_top5_oracle  of the 5 nearest TRAIN targets, the one with the best unknown-region PSNR
                   (an upper bound for retrieval, as in the paper's memorization check, Table 5)
+- chance          goal finding only: the hit rate of a uniformly random cell of the house
 
 Scored region: cells unknown in the input that the reference knows (a cell the reference never
 saw cannot be judged). Metrics: see report/metrics.py. Goal hit rate: for each goal category
 (default the HM3D ObjectNav six) that the reference holds but the input does not show, the best
 localization candidate on the prediction must lie within 1 m of a reference cell of the category;
-no candidate counts as a miss.
+no candidate counts as a miss. Learned variants are scored a second way too (goal_hit_rate_prob):
+the best candidate of their per-category probability map (localize_probability), which is where
+the goal is likely over all completions, not where one completion drew it.
 
 Outputs in the run folder: config.json, pairs.jsonl (one record per pair, appended, so an
 interrupted run resumes), evaluation.json (config, aggregates, per-pair records; for `report`),
@@ -24,6 +29,7 @@ examples/ (PNG predictions of a few pairs spread over the split) and grid.png.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -36,15 +42,26 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
+from plmd_cli.core.provenance import provenance
+from plmd_cli.diffusion.checkpoint import checkpoint_identity
 from plmd_cli.diffusion.config import SAMPLERS, check_choice
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
-from plmd_cli.localize import LocalizeConfig, localize
+from plmd_cli.localize import LocalizeConfig, localize, localize_probability
 from plmd_cli.data.store import Dataset, open_dataset
-from plmd_cli.report.metrics import BOUNDARY_TOLERANCE, PSNR_CAP_DB, finite_psnr, goal_hit, map_metrics, psnr
+from plmd_cli.report.metrics import (
+    BOUNDARY_TOLERANCE,
+    PSNR_CAP_DB,
+    chance_goal_hit,
+    finite_psnr,
+    goal_hit,
+    map_metrics,
+    psnr,
+)
 
+LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
-ALL_VARIANTS = ("plmd",) + BASELINES
-METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1")
+ALL_VARIANTS = LEARNED + BASELINES + ("chance",)
+METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
 EVALUATION_FORMAT = "plmd-evaluation"
 
@@ -53,6 +70,7 @@ EVALUATION_FORMAT = "plmd-evaluation"
 class EvaluateConfig:
     data: str
     checkpoint: str | None = None
+    oneshot: str | None = None  # checkpoint of the learned oneshot baseline
     split: str = "val"
     variants: tuple[str, ...] = ()  # () = plmd (when a checkpoint is given) + every baseline
     limit: int | None = None
@@ -78,13 +96,18 @@ class EvaluateConfig:
 
     def resolved_variants(self) -> tuple[str, ...]:
         if not self.variants:
-            return (("plmd",) if self.checkpoint else ()) + BASELINES
+            return tuple(v for v in ALL_VARIANTS if v not in LEARNED or self.checkpoint_of(v))
         bad = [v for v in self.variants if v not in ALL_VARIANTS]
         if bad:
             raise PlmdError(f"unknown --variants {', '.join(bad)}; choose from {', '.join(ALL_VARIANTS)}.")
         if "plmd" in self.variants and not self.checkpoint:
             raise PlmdError("--variants plmd needs --checkpoint CKPT (a folder written by plmd train).")
+        if "oneshot" in self.variants and not self.oneshot:
+            raise PlmdError("--variants oneshot needs --oneshot CKPT (from plmd train --variant oneshot).")
         return tuple(dict.fromkeys(self.variants))
+
+    def checkpoint_of(self, variant: str) -> str | None:
+        return {"plmd": self.checkpoint, "oneshot": self.oneshot}.get(variant)
 
 
 # ---- retrieval baseline --------------------------------------------------------------------------
@@ -137,28 +160,52 @@ def _jsonable_float(x: float | None):
     return float(x)
 
 
-def goal_hits(pred, inp, ref, palette, goals, metres_per_pixel, cfg: EvaluateConfig) -> dict:
-    """{goal: hit} for goals the reference holds but the input does not show."""
+def goal_trials(inp, ref, palette, goals) -> dict[str, int]:
+    """{category name: label} of the goals the reference holds but the input does not show: the
+    goals a method has to find in the unknown part of the map."""
     out = {}
     for goal in goals:
         k = palette.find_category(goal)
         if k is None:
             continue
         lab = CATEGORY_BASE + k
-        if not (ref == lab).any() or (inp == lab).any():
-            continue
-        res = localize(pred, palette, goal, config=LocalizeConfig(min_cluster_size=cfg.min_cluster_size))
-        best = (res.best.row, res.best.col) if res.best else None
-        out[palette.categories[k]] = bool(goal_hit(best, ref, lab, metres_per_pixel, cfg.hit_radius_m))
+        if (ref == lab).any() and not (inp == lab).any():
+            out[palette.categories[k]] = lab
     return out
 
 
-def score_prediction(pred, inp, ref, ref_rgb, region, palette, metres_per_pixel, cfg) -> dict:
+def goal_hits(pred, trials: dict, ref, palette, metres_per_pixel, cfg: EvaluateConfig, probs=None) -> dict:
+    """{goal: hit} over the trials: the best localization candidate of the label map `pred`, or
+    of the per-category probabilities `probs` (n, H, W) when given, within the hit radius."""
+    out = {}
+    lcfg = LocalizeConfig(min_cluster_size=cfg.min_cluster_size)
+    for name, lab in trials.items():
+        if probs is None:
+            res = localize(pred, palette, name, config=lcfg)
+        else:
+            res = localize_probability(probs, palette, name, config=lcfg)
+        best = (res.best.row, res.best.col) if res.best else None
+        out[name] = bool(goal_hit(best, ref, lab, metres_per_pixel, cfg.hit_radius_m))
+    return out
+
+
+def score_prediction(pred, inp, ref, ref_rgb, region, palette, metres_per_pixel, cfg, probs=None) -> dict:
     m = map_metrics(pred, ref, labels_to_rgb(pred, palette), ref_rgb, region, cfg.boundary_tolerance)
     rec = {k: _jsonable_float(finite_psnr(v) if k.startswith("psnr") else v) for k, v in m.items()}
     rec["identical_region"] = m["psnr"] == math.inf
-    rec["goal_hits"] = goal_hits(pred, inp, ref, palette, cfg.goals, metres_per_pixel, cfg)
+    trials = goal_trials(inp, ref, palette, cfg.goals)
+    rec["goal_hits"] = goal_hits(pred, trials, ref, palette, metres_per_pixel, cfg)
+    if probs is not None:
+        rec["goal_hits_prob"] = goal_hits(pred, trials, ref, palette, metres_per_pixel, cfg, probs)
     return rec
+
+
+def score_chance(inp, ref, palette, metres_per_pixel, cfg) -> dict:
+    """The chance row: no map, only the expected goal hit of a random in-house cell per trial."""
+    trials = goal_trials(inp, ref, palette, cfg.goals)
+    return {k: None for k in METRIC_KEYS} | {
+        "identical_region": False,
+        "goal_hits": {name: chance_goal_hit(ref, lab, metres_per_pixel, cfg.hit_radius_m) for name, lab in trials.items()}}
 
 
 # ---- aggregate -----------------------------------------------------------------------------------
@@ -176,6 +223,8 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
         hits = [h for row in rows for h in row["goal_hits"].values()]
         agg["goal_hit_rate"] = float(np.mean(hits)) if hits else None
         agg["goal_trials"] = len(hits)
+        prob_hits = [h for row in rows for h in row.get("goal_hits_prob", {}).values()]
+        agg["goal_hit_rate_prob"] = float(np.mean(prob_hits)) if prob_hits else None
         agg["identical_region_pairs"] = sum(bool(row.get("identical_region")) for row in rows)
         secs = [row.get("seconds", 0.0) for row in rows]
         agg["seconds_per_pair"] = float(np.mean(secs)) if secs else None
@@ -234,7 +283,8 @@ def _load_completer(checkpoint: str, ds: Dataset):
     return Completer.load(checkpoint, device="cpu", palette=ds.palette)
 
 
-def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completer, examples_dir) -> dict:
+def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completers: dict,
+                  examples_dir) -> dict:
     """Predict with every variant and score each prediction; writes example PNGs when asked."""
     t0 = time.perf_counter()
     inp = ds.read(pair, "input")
@@ -250,6 +300,12 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
     for v in variants:
         tv = time.perf_counter()
+        probs = None
+        if v == "chance":
+            rec = score_chance(inp, ref, ds.palette, metres_per_pixel, cfg)
+            rec["seconds"] = time.perf_counter() - tv
+            record["variants"][v] = rec
+            continue
         if v == "unknown":
             pred = inp.copy()
         elif v == "free":
@@ -264,14 +320,13 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
             best = int(np.argmax(scores))
             pred = cands[best]
             record["nn_top5_oracle"] = index.ids[near[best]]
-        else:  # plmd
-            pred = np.asarray(
-                completer.complete_labels(inp, steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples),
-                dtype=np.int16,
-            )
+        else:  # a learned variant
+            pred, probs = completers[v].complete_with_probabilities(
+                [inp], steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples)[0]
+            pred = np.asarray(pred, dtype=np.int16)
             if pred.shape != inp.shape:
                 raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")
-        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, metres_per_pixel, cfg)
+        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, metres_per_pixel, cfg, probs)
         rec["seconds"] = time.perf_counter() - tv
         record["variants"][v] = rec
         preds[v] = pred
@@ -304,12 +359,20 @@ def evaluate(
     scales = {p["id"]: ((cfg.metres_per_pixel, "argument") if cfg.metres_per_pixel else ds.metres_per_pixel(p))
               for p in pairs}
     sources = sorted({src for _, src in scales.values()})
+    if "default" in sources and cfg.goals:
+        unknown = sum(src == "default" for _, src in scales.values())
+        raise PlmdError(f"{ds.root}: {unknown} pair(s) do not record their map scale, so a 1 m goal hit cannot be "
+                        "measured; pass --metres-per-pixel (or recollect with plmd collect --metres-per-pixel).")
 
     # Load what can fail before the run folder is created, so a failed start leaves nothing behind.
-    completer = _load_completer(cfg.checkpoint, ds) if "plmd" in variants else None
+    completers = {v: _load_completer(cfg.checkpoint_of(v), ds) for v in LEARNED if v in variants}
+    if "oneshot" in completers and not completers["oneshot"].model.cfg.spec.oneshot:
+        raise PlmdError(f"--oneshot {cfg.oneshot} is a '{completers['oneshot'].variant}' checkpoint; "
+                        "train the baseline with plmd train --variant oneshot.")
     needs_nn = any(v.startswith("nn_") for v in variants)
     index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
-    config_doc = {"config": asdict(cfg), "variants": list(variants), "checkpoint_files": completer.config.get("files") if completer else None,
+    config_doc = {"config": asdict(cfg), "variants": list(variants),
+                  "checkpoint_files": {v: c.config.get("files") for v, c in completers.items()},
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"
@@ -338,7 +401,7 @@ def evaluate(
         for pair in pairs:
             if pair["id"] in done:
                 continue
-            record = evaluate_pair(pair, ds, variants, cfg, scales[pair["id"]][0], index, completer,
+            record = evaluate_pair(pair, ds, variants, cfg, scales[pair["id"]][0], index, completers,
                                    examples_dir if pair["id"] in example_ids else None)
             append_jsonl(records_path, record)
             done[pair["id"]] = record
@@ -350,8 +413,15 @@ def evaluate(
     records = [done[p["id"]] for p in pairs]
     doc = {
         "format": EVALUATION_FORMAT,
-        "format_version": 1,
+        "format_version": 2,
         **config_doc,
+        "provenance": {
+            **provenance("cpu"),
+            "models": {v: checkpoint_identity(cfg.checkpoint_of(v)) for v in completers},
+            "dataset_manifest_sha256": ds.meta.get("manifest_sha256"),
+            # Which houses the numbers are about: tables warn when their cells disagree on it.
+            "scene_set": hashlib.sha256("\n".join(sorted({str(p.get("scene")) for p in pairs})).encode()).hexdigest()[:16],
+        },
         "dataset": {"root": str(ds.root), "palette": ds.palette.name, "resolution": ds.resolution,
                     "split": cfg.split, "pairs": len(pairs),
                     "references": {k: sum(r["reference"] == k for r in records) for k in ("truth", "target")}},
@@ -359,29 +429,28 @@ def evaluate(
         "boundary_tolerance_cells": cfg.boundary_tolerance,
         "psnr_cap_db": PSNR_CAP_DB,
         "aggregate": aggregate(records, variants),
-        "warnings": ([f"the map scale is unknown for {sum(src == 'default' for _, src in scales.values())} pair(s); "
-                      "goal hits assume 0.05 m per pixel (pass --metres-per-pixel)"]
-                     if "default" in sources else []),
+        "warnings": [],
         "timing": {"pairs_computed": computed, "seconds": elapsed,
                    "pairs_per_s": computed / elapsed if computed and elapsed > 0 else None},
         "records": records,
     }
     grid_path = out_dir / "grid.png"
+    drawn = tuple(v for v in variants if v != "chance")  # chance draws no map
     rows = []
     for pid in example_ids:
         pair = next(p for p in pairs if p["id"] == pid)
-        files = {v: examples_dir / f"{pid}_{v}.png" for v in variants}
+        files = {v: examples_dir / f"{pid}_{v}.png" for v in drawn}
         if not all(f.exists() for f in files.values()):
             continue
         kind = done[pid]["reference"]
         row = {"id": pid, "input": ds.read(pair, "input"), "reference": ds.read(pair, kind), "reference_kind": kind,
-               "psnr": {v: done[pid]["variants"][v]["psnr"] for v in variants}}
+               "psnr": {v: done[pid]["variants"][v]["psnr"] for v in drawn}}
         row.update({v: read_label_map(f, ds.palette) for v, f in files.items()})
         rows.append(row)
     if rows:
         from plmd_cli.core.io import atomic_save_png
 
-        atomic_save_png(grid_path, example_grid(rows, ds.palette, variants))
+        atomic_save_png(grid_path, example_grid(rows, ds.palette, drawn))
         doc["grid"] = str(grid_path)
     atomic_write_json(out_dir / "evaluation.json", doc)
     return doc

@@ -18,7 +18,9 @@ Conventions (the paper states none beyond PSNR's formula, A.4):
   tolerance 2 cells (10 cm at 5 cm cells). No boundary in either -> nan; in only one -> 0.
 - Goal hit: the chosen goal cell lies within `radius_m` (1 m) of any reference cell of the goal
   category, using the map's metres per pixel; None when the reference has no
-  cell of the category (nothing to find).
+  cell of the category (nothing to find). Chance: the share of the house's cells (cells the
+  reference knows) that would be a hit, i.e. the expected hit of a uniformly random guess.
+- Accuracy: the share of region cells whose label is exactly right (free, obstacle or category).
 nan results mean "not applicable" and are skipped by `nanmean`-style aggregates.
 """
 
@@ -168,6 +170,27 @@ def goal_hit(
     return bool(d.min() <= radius_m + 1e-9)
 
 
+def cell_accuracy(pred: np.ndarray, ref: np.ndarray, region: np.ndarray | None = None) -> float:
+    """Share of region cells whose label is exactly right (NaN for an empty region)."""
+    m = _region(np.asarray(ref).shape, region)
+    return float((np.asarray(pred)[m] == np.asarray(ref)[m]).mean()) if m.any() else float("nan")
+
+
+def chance_goal_hit(ref: np.ndarray, category_label: int, metres_per_pixel: float, radius_m: float = 1.0) -> float | None:
+    """Expected goal hit of a uniformly random cell of the house (a cell the reference knows):
+    the share of those cells within `radius_m` of a reference cell of the category. The floor a
+    goal-finding method must beat to be better than guessing. None when the category is absent."""
+    from scipy import ndimage
+
+    ref = np.asarray(ref)
+    goal = ref == category_label
+    if not goal.any():
+        return None
+    inside = ref != 0
+    dist = ndimage.distance_transform_edt(~goal) * metres_per_pixel
+    return float((dist[inside] <= radius_m + 1e-9).mean())
+
+
 def map_metrics(
     pred: np.ndarray,
     ref: np.ndarray,
@@ -183,4 +206,5 @@ def map_metrics(
         "obstacle_iou": obstacle_iou(pred, ref, region),
         "semantic_miou": semantic_miou(pred, ref, region),
         "boundary_f1": boundary_f1(pred, ref, region, tolerance),
+        "accuracy": cell_accuracy(pred, ref, region),
     }

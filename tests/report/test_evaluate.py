@@ -31,7 +31,7 @@ def test_baselines_end_to_end(toy, tmp_path, cli):
     summary = json.loads(stdout)
     doc = json.loads((out / "evaluation.json").read_text())
     agg = doc["aggregate"]
-    assert set(agg) == {"unknown", "free", "nn_top1", "nn_top5_oracle"} == set(summary["aggregate"])
+    assert set(agg) == {"unknown", "free", "nn_top1", "nn_top5_oracle", "chance"} == set(summary["aggregate"])
     assert doc["dataset"]["references"] == {"truth": 4, "target": 0}
     assert len(doc["records"]) == 4 and all(r["reference"] == "truth" for r in doc["records"])
     # Leaving unknown cells unknown finds no obstacle and no hidden goal.
@@ -42,6 +42,11 @@ def test_baselines_end_to_end(toy, tmp_path, cli):
     # The oracle picks the best of 5 by unknown-region PSNR, so it is never worse than top-1.
     assert agg["nn_top5_oracle"]["psnr"] >= agg["nn_top1"]["psnr"] - 1e-9
     assert doc["timing"]["pairs_per_s"] > 0
+    # Chance: a random cell of a toy house lands within 1 m of its bed or chairs sometimes, not always.
+    assert 0 < agg["chance"]["goal_hit_rate"] < 1 and agg["chance"]["goal_trials"] == agg["free"]["goal_trials"]
+    assert agg["chance"]["psnr"] is None
+    assert 0 <= agg["free"]["accuracy"] <= 1 and agg["unknown"]["accuracy"] == 0.0
+    assert doc["format_version"] == 2 and doc["provenance"]["plmd_version"] and doc["provenance"]["scene_set"]
     grid = np.asarray(Image.open(out / "grid.png"))
     assert grid.shape[0] > 4 * 100 and grid.shape[2] == 3
 
@@ -91,8 +96,12 @@ class OracleCompleter:
     def __init__(self, truth):
         self.truth = truth
 
-    def complete_labels(self, labels, steps=None, sampler="sde", seed=0, samples=1):
-        return self.truth.copy()
+    def complete_with_probabilities(self, maps, steps=None, sampler="sde", seed=0, samples=1):
+        from plmd_cli.labelmap import CATEGORY_BASE
+
+        n = int(self.truth.max()) - CATEGORY_BASE + 1
+        probs = np.stack([(self.truth == CATEGORY_BASE + k).astype(np.float32) for k in range(n)])
+        return [(self.truth.copy(), probs) for _ in maps]
 
 
 def test_model_predictions_are_scored_like_the_baselines(toy):
@@ -100,11 +109,12 @@ def test_model_predictions_are_scored_like_the_baselines(toy):
     pair = ds.split("val")[0]
     truth = ds.read(pair, "truth")
     cfg = EvaluateConfig(data=str(toy), checkpoint="unused", variants=("plmd", "free"))
-    rec = evaluate_pair(pair, ds, cfg.resolved_variants(), cfg, 0.1, None, OracleCompleter(truth), None)
+    rec = evaluate_pair(pair, ds, cfg.resolved_variants(), cfg, 0.1, None, {"plmd": OracleCompleter(truth)}, None)
     plmd = rec["variants"]["plmd"]
     assert plmd["identical_region"] and plmd["psnr"] == 100.0 and plmd["obstacle_iou"] == 1.0
     assert plmd["boundary_f1"] == 1.0
     assert all(plmd["goal_hits"].values()) and plmd["goal_hits"]
+    assert plmd["goal_hits_prob"] == plmd["goal_hits"] and plmd["accuracy"] == 1.0
     assert rec["variants"]["free"]["psnr"] < 100.0
 
 

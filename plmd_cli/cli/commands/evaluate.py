@@ -12,7 +12,7 @@ from plmd_cli.core.errors import PlmdError
 
 
 HEADERS = {"psnr": "PSNR", "psnr_full": "PSNR all", "obstacle_iou": "obs IoU",
-           "semantic_miou": "mIoU", "boundary_f1": "bF1"}
+           "semantic_miou": "mIoU", "boundary_f1": "bF1", "accuracy": "acc"}
 
 
 def _variants(text: str | None) -> tuple[str, ...]:
@@ -28,10 +28,13 @@ def register(app: typer.Typer) -> None:
         checkpoint: Annotated[
             Optional[Path], typer.Option("--checkpoint", help="Model folder from plmd train; omit to score baselines only.")
         ] = None,
+        oneshot: Annotated[
+            Optional[Path], typer.Option("--oneshot", help="Checkpoint of the learned baseline (plmd train --variant oneshot) to score beside PLMD.")
+        ] = None,
         split: Annotated[str, typer.Option("--split", help="Which split to score.")] = "val",
         variants: Annotated[
             Optional[str],
-            typer.Option("--variants", help="Comma list of plmd, unknown, free, nn_top1, nn_top5_oracle (default: all available)."),
+            typer.Option("--variants", help="Comma list of plmd, oneshot, unknown, free, nn_top1, nn_top5_oracle, chance (default: all available)."),
         ] = None,
         limit: Annotated[Optional[int], typer.Option("--limit", min=1, help="Score only the first N pairs.")] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,
@@ -52,11 +55,13 @@ def register(app: typer.Typer) -> None:
 
         if metres_per_pixel is not None and not metres_per_pixel > 0:
             raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
-        if checkpoint is not None and not checkpoint.exists():
-            raise PlmdError(f"checkpoint {checkpoint} does not exist; train one with plmd train.")
+        for name, path in (("--checkpoint", checkpoint), ("--oneshot", oneshot)):
+            if path is not None and not path.exists():
+                raise PlmdError(f"{name} {path} does not exist; train one with plmd train.")
         cfg = EvaluateConfig(
             data=str(data),
             checkpoint=str(checkpoint) if checkpoint else None,
+            oneshot=str(oneshot) if oneshot else None,
             split=split,
             variants=_variants(variants),
             limit=limit,
@@ -88,10 +93,11 @@ def register(app: typer.Typer) -> None:
             for k in METRIC_KEYS:
                 table.add_column(HEADERS[k], justify="right", no_wrap=True)
             table.add_column("goal hit", justify="right", no_wrap=True)
+            table.add_column("goal hit (prob.)", justify="right", no_wrap=True)
             for v, agg in doc["aggregate"].items():
-                cells = ["-" if agg[k] is None else f"{agg[k]:.2f}" for k in METRIC_KEYS]
-                hit = "-" if agg["goal_hit_rate"] is None else f"{agg['goal_hit_rate']:.2f}"
-                table.add_row(v, *cells, hit)
+                cells = ["-" if agg[k] is None else f"{agg[k]:.3f}" for k in METRIC_KEYS]
+                hits = ["-" if agg[k] is None else f"{agg[k]:.3f}" for k in ("goal_hit_rate", "goal_hit_rate_prob")]
+                table.add_row(v, *cells, *hits)
             console.print(table)
             trials = max((a["goal_trials"] for a in doc["aggregate"].values()), default=0)
             console.print(f"PSNR in dB on unknown cells (PSNR all: whole map); bF1 tolerance "

@@ -1,0 +1,27 @@
+"""Where a run record came from: enough to tell two runs apart and to rerun one.
+
+Every run folder that `plmd report` reads (evaluate, navigate) carries this block, so a table can
+say when its cells come from different machines, code versions or command lines.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+
+
+def provenance(device: str | None = None) -> dict:
+    """{"command", "plmd_version", "python", "machine", "device", "started"} of this process."""
+    from plmd_cli import __version__
+
+    return {
+        "command": ["plmd", *sys.argv[1:]] if sys.argv and sys.argv[0].endswith(("plmd", "__main__.py")) else list(sys.argv),
+        "plmd_version": __version__,
+        "python": platform.python_version(),
+        "machine": {"node": platform.node(), "system": platform.system(), "processor": platform.machine(),
+                    "cpus": os.cpu_count()},
+        "device": device or "cpu",
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
