@@ -7,7 +7,9 @@ human)`, so scripts can rely on stdout holding exactly one JSON document and not
 from __future__ import annotations
 
 import json
+import os
 import sys
+import time
 from contextlib import contextmanager
 from typing import Annotated, Any, Callable, Iterator
 
@@ -52,9 +54,19 @@ def _jsonable(obj: Any):
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
+# Without a terminal (nohup, CI, a cluster job's log file) rich draws no bar; a plain line this
+# often is the sign of life a long run's log needs instead.
+PLAIN_EVERY_S = float(os.environ.get("PLMD_PROGRESS_EVERY_S", "30"))
+
+
 @contextmanager
 def progress(description: str, total: int | None, disable: bool = False) -> Iterator[Callable[..., None]]:
-    """A rich progress bar with ETA on stderr; yields `advance(n=1, **fields)`."""
+    """A rich progress bar with ETA on stderr; yields `advance(n=1, status=None)`. When stderr is
+    not a terminal, a plain progress line every PLAIN_EVERY_S seconds (and at the end) instead."""
+    if not disable and not console.is_terminal:
+        with _plain_progress(description, total) as advance:
+            yield advance
+        return
     bar = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -77,3 +89,37 @@ def progress(description: str, total: int | None, disable: bool = False) -> Iter
                 bar.update(task, advance=n, status=status)
 
         yield advance
+
+
+@contextmanager
+def _plain_progress(description: str, total: int | None) -> Iterator[Callable[..., None]]:
+    state = {"done": 0, "status": "", "last": time.monotonic()}
+    start = state["last"]
+
+    def line() -> None:
+        elapsed = time.monotonic() - start
+        done = state["done"]
+        parts = [f"{description} {done}" + (f"/{total}" if total else "")]
+        if total and done:
+            parts.append(f"{done / total:.0%}, {_hms(elapsed)} elapsed, eta {_hms(elapsed * (total - done) / done)}")
+        else:
+            parts.append(f"{_hms(elapsed)} elapsed")
+        sys.stderr.write(" | ".join(parts + ([state["status"]] if state["status"] else [])) + "\n")
+        sys.stderr.flush()
+
+    def advance(n: int = 1, status: str | None = None) -> None:
+        state["done"] += n
+        if status is not None:
+            state["status"] = status
+        now = time.monotonic()
+        if now - state["last"] >= PLAIN_EVERY_S:
+            state["last"] = now
+            line()
+
+    yield advance
+    line()
+
+
+def _hms(seconds: float) -> str:
+    s = int(seconds)
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"

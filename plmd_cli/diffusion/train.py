@@ -289,9 +289,13 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
     if cfg.batch_size % dist.world:
         raise PlmdError(f"--batch-size {cfg.batch_size} must be divisible by the {dist.world} DDP processes.")
     torch.manual_seed(cfg.seed)  # network initialisation: identical on every rank
-    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.model.resolution or None, supervision=cfg.supervision)
+    # The first run on a dataset decodes every pair once into its disk cache: report that as stage "cache".
+    on_decode = (lambda k, n: on_progress("cache", k, n, {})) if on_progress is not None and dist.main else None
+    ds = LabelMapPairs(cfg.data, split="train", resolution=cfg.model.resolution or None, supervision=cfg.supervision,
+                       on_decode=on_decode)
     try:
-        val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution, supervision=cfg.supervision)
+        val = LabelMapPairs(cfg.data, split="val", resolution=ds.resolution, supervision=cfg.supervision,
+                            on_decode=on_decode)
     except PlmdError:
         val = None  # a dataset without a val split still trains; validation is skipped
     model = PlmdModel(cfg.model_config(ds.resolution), ds.palette)

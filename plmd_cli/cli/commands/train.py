@@ -81,6 +81,10 @@ def register(app: typer.Typer) -> None:
         with progress("training", n_stages * cfg.steps, disable=not rank0) as advance:
 
             def on_progress(st: str, done: int, total: int, status: dict) -> None:
+                if st == "cache":
+                    if done == total or done % 200 == 0:
+                        advance(0, status=f"decoding pairs into the dataset cache {done}/{total}")
+                    return
                 if "val_psnr" in status:
                     seen["val"] = status
                 text = f"{st} loss {status['loss']:.4f}"
