@@ -1,0 +1,87 @@
+"""The categorical head, the oneshot baseline and the bf16 path, each end to end on tiny models."""
+
+import numpy as np
+import pytest
+import torch
+
+from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.complete import Completer
+from plmd_cli.diffusion.device import cpu_supports_bf16
+from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.diffusion.train import TrainConfig, train
+from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, load_palette
+
+torch.set_num_threads(1)
+PAL = load_palette("plmd")
+
+
+def _cfg(data, out, **kw):
+    base = dict(arch="tiny", T=10, batch_size=2, steps=3, ckpt_every=10**6, val_every=10**6, val_steps=2,
+                precision="fp32")
+    return TrainConfig.from_flat(data=str(data), out=str(out), **{**base, **kw})
+
+
+@pytest.mark.parametrize("kind", ["semantic", "obstacle", "combined"])
+def test_categorical_x0_is_a_convex_mix_of_the_chains_palette_colours(kind):
+    """Whatever the logits, x0_hat lies in the convex hull of the colours the chain can draw: it
+    is sum_k p_k colour_k with p a softmax, recovered here by least squares."""
+    variant = "ir-sde" if kind == "combined" else "plmd"
+    torch.manual_seed(0)
+    model = PlmdModel(ModelConfig(variant=variant, arch="tiny", resolution=16, T=10, head="categorical"), PAL)
+    net = model.guide_net if kind == "obstacle" else model.main_net
+    for p in net.parameters():
+        torch.nn.init.normal_(p, std=0.5)  # far from the zero-initialised identity path
+    mu = torch.rand(2, 3, 16, 16)
+    xt = mu + 0.1 * torch.randn_like(mu)
+    t = torch.tensor([3, 9])
+    guide = torch.rand(2, 3, 16, 16) if net is model.main_net and model.has_guide else None
+    noise, logits = net(xt, mu, t, guide, with_logits=True) if guide is not None else net(xt, mu, t, with_logits=True)
+    colors = model.codec.candidates[kind][0]
+    assert logits.shape == (2, colors.shape[0], 16, 16)
+    x0_hat = model.sde.x0_from_noise(xt, noise, mu, t)
+    probs = logits.softmax(1)
+    torch.testing.assert_close(x0_hat, torch.einsum("bkhw,kc->bchw", probs, colors), atol=2e-4, rtol=0)
+    lo, hi = colors.min(0).values[None, :, None, None], colors.max(0).values[None, :, None, None]
+    assert ((x0_hat >= lo - 2e-4) & (x0_hat <= hi + 2e-4)).all()
+
+
+def test_categorical_plmd_trains_samples_and_gives_probabilities(tiny_dataset, tmp_path):
+    train(_cfg(tiny_dataset, tmp_path / "ck", head="categorical", t_sampling="late"))
+    completer = Completer.load(tmp_path / "ck")
+    assert completer.model.cfg.head == "categorical"
+    inp = np.full((16, 16), UNKNOWN, np.int16)
+    inp[:, :6] = 1
+    inp[2:4, 2:4] = CATEGORY_BASE + 3
+    [(pred, probs)] = completer.complete_with_probabilities([inp], steps=3)
+    assert (pred[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
+    assert probs.shape == (PAL.n, 16, 16) and probs.dtype == np.float32
+    unknown = inp == UNKNOWN
+    assert (probs[:, unknown] >= 0).all() and (probs[:, unknown].sum(0) <= 1 + 1e-5).all()
+    assert probs[:, unknown].max() > 0  # a softmax gives every category some mass
+    assert (probs[3][2:4, 2:4] == 1).all() and (probs[:, 0, 0] == 0).all()  # observed cells: their own label
+
+
+def test_oneshot_baseline_trains_end_to_end_and_predicts_in_one_pass(tiny_dataset, tmp_path):
+    summary = train(_cfg(tiny_dataset, tmp_path / "one", variant="oneshot", steps=4))
+    assert list(summary["stages"]) == ["semantic"] and summary["stages"]["semantic"]["done"]
+    model, cfg = load_checkpoint(tmp_path / "one")
+    assert model.cfg.spec.oneshot and model.guide_net is None and cfg["model"]["variant"] == "oneshot"
+    completer = Completer(model, cfg)
+    inp = np.full((16, 16), UNKNOWN, np.int16)
+    inp[:8] = 1
+    a = completer.complete_labels(inp, seed=0)
+    b = completer.complete_labels(inp, seed=5)
+    np.testing.assert_array_equal(a, b)  # no noise anywhere: the seed changes nothing
+    assert (a[:8] == 1).all() and (a[8:] != UNKNOWN).any()
+
+
+@pytest.mark.skipif(not cpu_supports_bf16(), reason="this CPU has no native bf16")
+def test_bf16_autocast_trains_and_samples(tiny_dataset, tmp_path):
+    summary = train(_cfg(tiny_dataset, tmp_path / "bf16", precision="bf16", head="categorical"))
+    assert summary["precision"] == "bf16"
+    assert all(np.isfinite(s["final_loss"]) for s in summary["stages"].values())
+    completer = Completer.load(tmp_path / "bf16")
+    inp = np.full((16, 16), UNKNOWN, np.int16)
+    inp[:, :5] = 2
+    pred = completer.complete_labels(inp, steps=2)
+    assert (pred[:, :5] == 2).all() and pred.dtype == np.int16
