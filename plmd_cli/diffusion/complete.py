@@ -25,9 +25,9 @@ import torch
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.diffusion.checkpoint import load_checkpoint
-from plmd_cli.diffusion.device import resolve_device
+from plmd_cli.diffusion.device import autocast_dtype, resolve_device
 from plmd_cli.diffusion.model import PlmdModel
-from plmd_cli.diffusion.config import CROPS, SAMPLERS, check_choice
+from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, check_choice
 from plmd_cli.diffusion.sample import predict_labels
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
@@ -100,8 +100,11 @@ class Completer:
     """A loaded PLMD model that completes label maps in memory."""
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
-                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto"):
+                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "fp32"):
+        """`precision` "auto" samples under bf16 autocast where the hardware has it (faster, and
+        the last digits of the chain differ from fp32); fp32, the default, is bit-reproducible."""
         check_choice("crop", crop, CROPS)
+        check_choice("precision", precision, PRECISIONS)
         if not 0 <= crop_margin <= 4:
             raise PlmdError(f"--margin must lie in [0, 4], got {crop_margin}.")
         self.crop = crop
@@ -111,6 +114,7 @@ class Completer:
         self.device = torch.device(device)
         self.crop_margin = float(crop_margin)
         self.batch_size = int(batch_size)
+        self.autocast = autocast_dtype(precision, self.device)
 
     @classmethod
     def load(cls, checkpoint_dir: str | os.PathLike, device: str = "cpu", palette: str | Palette | None = None,
@@ -135,6 +139,11 @@ class Completer:
     @property
     def T(self) -> int:
         return self.model.sde.T
+
+    @property
+    def default_steps(self) -> int:
+        """Reverse steps used when none are asked for: the checkpoint's recommendation, else T."""
+        return int(self.model.cfg.default_steps or self.T)
 
     # ---- the core: many label grids at once ---------------------------------------------------
     def complete_many(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
@@ -166,7 +175,8 @@ class Completer:
         if int(samples) < 1:
             raise PlmdError(f"samples must be at least 1, got {samples}.")
         check_choice("sampler", sampler, SAMPLERS)
-        if steps is not None and not 1 <= int(steps) <= self.T:
+        steps = self.default_steps if steps is None else steps
+        if not 1 <= int(steps) <= self.T:
             raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
         crop_mode = crop or self.crop
         check_choice("crop", crop_mode, CROPS)
@@ -219,7 +229,8 @@ class Completer:
         # One generator per map, so batching does not change any map's result.
         gens = [torch.Generator().manual_seed(s) for s in seeds]
         extras = {} if want_probs else None
-        pred = predict_labels(self.model, inp, steps, sampler, gens, extras)
+        with torch.autocast(self.device.type, dtype=self.autocast or torch.bfloat16, enabled=self.autocast is not None):
+            pred = predict_labels(self.model, inp, steps, sampler, gens, extras)
         probs = self._category_probs(pred, extras.get("probs")).cpu().numpy() if want_probs else None
         return pred.cpu().numpy().astype(np.int16), probs
 

@@ -85,7 +85,7 @@ VARIANTS: dict[str, VariantSpec] = {
     "oneshot": VariantSpec(main="combined", guide=None, oneshot=True),
 }
 # Fields older checkpoints lack, with the value they were trained with.
-LEGACY_MODEL_FIELDS = {"head": "image"}
+LEGACY_MODEL_FIELDS = {"head": "image", "default_steps": 0}
 CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
 
 
@@ -107,6 +107,9 @@ class ModelConfig:
     # training adds cross-entropy (diffusion/model.py, Denoiser). The oneshot variant is always
     # categorical.
     head: str = "image"
+    # Reverse steps `plmd complete` and the plug-in take when none are given (0 = T): a strided
+    # schedule of this many steps, chosen where quality stops improving (see the model card).
+    default_steps: int = 0
 
     def validate(self) -> "ModelConfig":
         """Every field checked; resolution 0 (a TrainConfig's "the dataset's") passes until resolved."""
@@ -123,6 +126,8 @@ class ModelConfig:
             raise PlmdError(f"--resolution {self.resolution} must be a positive multiple of {factor} for arch '{self.arch}'.")
         if self.T < 1:
             raise PlmdError("T must be at least 1.")
+        if not 0 <= self.default_steps <= self.T:
+            raise PlmdError(f"--default-steps must lie in 0..T ({self.T}), got {self.default_steps}.")
         if self.prediction not in PREDICTIONS:
             raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
         check_choice("head", self.head, HEADS)

@@ -79,7 +79,7 @@ def register(app: typer.Typer) -> None:
                           "observed_fraction": round(float((before != 0).mean()), 4),
                           "completed_fraction": round(float((after != 0).mean()), 4)})
         result = {"checkpoint": str(checkpoint), "variant": completer.variant, "sampler": sampler,
-                  "steps": steps or completer.T, "samples": samples, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
+                  "steps": steps or completer.default_steps, "samples": samples, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
                   "seconds_per_map": round(seconds / len(items), 3), "items": items}
 
         def human() -> None:

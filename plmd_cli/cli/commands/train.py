@@ -38,6 +38,7 @@ def register(app: typer.Typer) -> None:
         precision: Annotated[str, typer.Option(help="auto (bf16 where the hardware has it) | fp32 | bf16.")] = D["precision"],
         fusion: Annotated[str, typer.Option(help="Obstacle fusion of the semantic net: spade | cnn | attention.")] = D["fusion"],
         T: Annotated[int, typer.Option("--T", help="Diffusion steps of the SDE.")] = D["T"],
+        default_steps: Annotated[int, typer.Option("--default-steps", help="Reverse steps completions take when none are given (0 = T).")] = D["default_steps"],
         schedule: Annotated[str, typer.Option(help="Theta schedule: cosine | linear | constant.")] = D["schedule"],
         prediction: Annotated[str, typer.Option(help="UNet output: x0 (preconditioned, default) | noise (raw IR-SDE).")] = D["prediction"],
         loss_weight: Annotated[str, typer.Option("--loss-weight", help="Per-t loss weights: x0 (default) | uniform (IR-SDE).")] = D["loss_weight"],
