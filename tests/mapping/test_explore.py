@@ -79,7 +79,7 @@ def test_collisions_block_cells_ahead():
     obs = sim.reset(None, Pose(-0.4, 1.5, 0.0))  # facing the wall, 0.35 m away
     mapper.reset(obs.pose)
     mapper.update(obs)
-    explorer._last_action = Action.MOVE_FORWARD
+    explorer.follower.last_action = Action.MOVE_FORWARD
     obs = sim.step(Action.MOVE_FORWARD)
     assert obs.collided
     explorer.act(obs)
