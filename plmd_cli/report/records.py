@@ -1,0 +1,345 @@
+"""Reading the run records under a runs folder: navigation runs, evaluations, benchmarks.
+
+A report must survive a runs folder that holds anything: a record that does not parse, comes from
+another tool or another format version is skipped with a warning naming the file, never trusted
+and never fatal. The three kinds (see docs/report/README.md for the fields each table reads):
+
+- navigation run folder: run.json ("plmd-navigation") + episodes.jsonl, one line per episode;
+- evaluation folder: evaluation.json ("plmd-evaluation", format_version 1 or 2);
+- benchmark folder: benchmark.json, the JSON a benchmarks/*.py script prints.
+
+Which checkpoint a record used is re-read from the checkpoint folder (torch-free) when it is still
+there and holds the same weights; otherwise the record's own word is used and the cell is marked.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.diffusion.checkpoint import CHECKPOINT_FORMAT, checkpoint_identity, read_checkpoint_config
+
+NAVIGATION_FORMAT = "plmd-navigation"
+EVALUATION_FORMAT = "plmd-evaluation"
+BENCHMARK_FORMAT = "plmd-benchmark"
+NAVIGATION_VERSIONS = (1,)
+EVALUATION_VERSIONS = (1, 2)
+
+# Marks on cells whose model was not read from its checkpoint folder (footnotes in every format).
+MARK_RECORDED = "\u2020"  # dagger: the folder is missing; the variant is what the record says
+MARK_CHANGED = "\u2021"  # double dagger: the folder now holds other weights than the run used
+MARK_TEXT = {
+    MARK_RECORDED: "checkpoint folder missing; the model is as the record describes it",
+    MARK_CHANGED: "the checkpoint folder now holds other weights than the run used; the model is as the record describes it",
+}
+
+
+class BadRecord(Exception):
+    """Why one record is skipped (becomes a warning naming the file)."""
+
+
+@dataclass(frozen=True)
+class ModelId:
+    """A checkpoint as a record used it."""
+
+    variant: str | None
+    fusion: str | None
+    T: int | None
+    sha256: str | None
+    path: str | None
+    mark: str = ""  # "" | MARK_RECORDED | MARK_CHANGED
+
+
+@dataclass(frozen=True)
+class Assist:
+    model: ModelId
+    diffuse: tuple[int, int] | None
+    steps: int | None
+    clustering: bool
+    image_replacement: bool
+    weights: tuple[float, ...] | None
+    samples: int = 1
+
+
+@dataclass(frozen=True)
+class NavRun:
+    rel: str  # folder relative to the runs folder
+    task: str
+    strategy: str
+    assist: Assist | None
+    scene_set: str | None
+    episodes_file: str | None
+    episodes_sha256: str | None
+    num_episodes: int | None
+    seed: int | None
+    episodes: tuple[dict, ...]
+    machine: str | None
+    device: str | None
+    duplicates: int = 0  # episode lines repeated (e.g. two workers finished the same episode)
+
+
+@dataclass(frozen=True)
+class EvalRun:
+    rel: str
+    version: int
+    aggregate: dict
+    models: dict  # {"plmd" | "oneshot": ModelId}
+    scene_set: str
+    pairs: int
+    steps: int | None  # sampling steps (None: the checkpoint's T)
+    samples: int
+    machine: str | None
+    device: str | None
+
+
+@dataclass(frozen=True)
+class BenchRun:
+    rel: str
+    completion: tuple[dict, ...]
+    navigation: tuple[dict, ...]
+    machine: str | None
+
+
+@dataclass
+class Records:
+    root: Path
+    nav: list[NavRun] = field(default_factory=list)
+    evals: list[EvalRun] = field(default_factory=list)
+    bench: list[BenchRun] = field(default_factory=list)
+    checkpoints: dict = field(default_factory=dict)  # rel path -> checkpoint_identity() of folders found
+    warnings: list[str] = field(default_factory=list)  # skipped records
+    notes: list[str] = field(default_factory=list)  # unfinished work worth knowing about
+
+
+# ---- helpers -------------------------------------------------------------------------------------
+
+
+def _load_json(path: Path) -> dict:
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise BadRecord(f"not readable JSON ({type(e).__name__}: {str(e)[:80]})") from None
+    if not isinstance(doc, dict):
+        raise BadRecord("not a JSON object")
+    return doc
+
+
+def _machine(prov: dict) -> str | None:
+    m = prov.get("machine")
+    if isinstance(m, dict):
+        return m.get("node") or m.get("cpu") or json.dumps(m, sort_keys=True)
+    return str(m) if m else None
+
+
+def _num(x, what: str, allow_none: bool = True) -> float | None:
+    if x is None and allow_none:
+        return None
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise BadRecord(f"{what} is {x!r}, not a number")
+    return float(x)
+
+
+def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None, roots: list[Path]) -> ModelId:
+    """The model a record used: from its folder when that still holds the same weights."""
+    recorded = recorded or {}
+    rec_T = recorded.get("T")
+    from_record = ModelId(recorded.get("variant"), recorded.get("fusion"), int(rec_T) if isinstance(rec_T, int) else None,
+                          sha, path)
+    if path:
+        p = Path(path)
+        for cand in ([p] if p.is_absolute() else [r / p for r in roots]):
+            if not (cand / "config.json").is_file():
+                continue
+            try:
+                ident = checkpoint_identity(cand)
+            except PlmdError:
+                break  # an unreadable folder is as good as a missing one
+            model = ident["model"]
+            folder = ModelId(model.get("variant"), model.get("fusion"), model.get("T"), ident["checkpoint_sha256"], path)
+            if sha and ident["checkpoint_sha256"] and sha != ident["checkpoint_sha256"]:
+                return replace(from_record if from_record.variant else replace(folder, sha256=sha), mark=MARK_CHANGED)
+            return folder if folder.sha256 else replace(folder, sha256=sha)
+    return replace(from_record, mark=MARK_RECORDED if from_record.variant else "")
+
+
+# ---- navigation ----------------------------------------------------------------------------------
+
+
+def _episode(line: dict, where: str) -> dict:
+    if not isinstance(line, dict):
+        raise BadRecord(f"{where} is not a JSON object")
+    if "success" not in line or "spl" not in line:
+        raise BadRecord(f"{where} lacks 'success' or 'spl'")
+    s = line["success"]
+    if s not in (0, 1, True, False):
+        raise BadRecord(f"{where} has success {s!r} (want 0/1 or true/false)")
+    out = {"episode_id": str(line.get("episode_id", "")), "success": float(bool(s)),
+           "spl": _num(line["spl"], f"{where} spl", allow_none=False)}
+    for key in ("soft_spl", "distance_to_goal", "steps", "wall_s", "plmd_s", "plmd_calls"):
+        out[key] = _num(line.get(key), f"{where} {key}")
+    return out
+
+
+def read_episodes(path: Path) -> tuple[list[dict], int]:
+    """(episodes, duplicates dropped); the torn last line of an interrupted run is ignored."""
+    if not path.is_file():
+        return [], 0
+    try:
+        lines = path.read_text(encoding="utf-8").split("\n")
+    except (OSError, UnicodeDecodeError) as e:
+        raise BadRecord(f"{path.name} is not readable ({type(e).__name__})") from None
+    episodes, seen, dups = [], set(), 0
+    for i, text in enumerate(lines[:-1], 1):  # after the last newline: empty, or a torn write
+        if not text.strip():
+            continue
+        try:
+            ep = _episode(json.loads(text), f"{path.name} line {i}")
+        except json.JSONDecodeError:
+            raise BadRecord(f"{path.name} line {i} is not JSON") from None
+        if ep["episode_id"] in seen:
+            dups += 1
+            continue
+        seen.add(ep["episode_id"])
+        episodes.append(ep)
+    return episodes, dups
+
+
+def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
+    doc = _load_json(folder / "run.json")
+    if doc.get("format") != NAVIGATION_FORMAT:
+        raise BadRecord(f"format is {doc.get('format')!r}, not {NAVIGATION_FORMAT!r}")
+    if doc.get("format_version") not in NAVIGATION_VERSIONS:
+        raise BadRecord(f"format_version {doc.get('format_version')!r} is not one this plmd reads ({NAVIGATION_VERSIONS})")
+    task, strategy = doc.get("task"), doc.get("strategy")
+    if not isinstance(task, str) or not isinstance(strategy, str):
+        raise BadRecord("it lacks 'task' or 'strategy'")
+    assist = None
+    p = doc.get("plmd")
+    if p is not None:
+        if not isinstance(p, dict):
+            raise BadRecord("'plmd' is neither null nor an object")
+        recorded = p.get("model") if isinstance(p.get("model"), dict) else {k: p.get(k) for k in ("variant", "fusion", "T")}
+        model = resolve_checkpoint(p.get("checkpoint"), p.get("checkpoint_sha256"), recorded, roots)
+        try:
+            diffuse = tuple(int(x) for x in p["diffuse"]) if p.get("diffuse") is not None else None
+            weights = tuple(float(w) for w in p["weights"]) if p.get("weights") is not None else None
+            steps = int(p["steps"]) if p.get("steps") is not None else None
+            samples = int(p.get("samples") or 1)
+        except (TypeError, ValueError):
+            raise BadRecord("its 'plmd' block has a malformed diffuse, weights or steps") from None
+        if diffuse is not None and len(diffuse) != 2:
+            raise BadRecord(f"'plmd.diffuse' is {p['diffuse']!r}, not [start, every]")
+        assist = Assist(model, diffuse, steps, bool(p.get("clustering", True)), bool(p.get("image_replacement", False)),
+                        weights, samples)
+    episodes, dups = read_episodes(folder / "episodes.jsonl")
+    n = doc.get("num_episodes")
+    return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
+                  n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),
+                  dups)
+
+
+# ---- evaluation ----------------------------------------------------------------------------------
+
+
+def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
+    doc = _load_json(folder / "evaluation.json")
+    if doc.get("format") != EVALUATION_FORMAT:
+        raise BadRecord(f"format is {doc.get('format')!r}, not {EVALUATION_FORMAT!r}")
+    version = doc.get("format_version")
+    if version not in EVALUATION_VERSIONS:
+        raise BadRecord(f"format_version {version!r} is not one this plmd reads ({EVALUATION_VERSIONS})")
+    agg = doc.get("aggregate")
+    if not isinstance(agg, dict) or not all(isinstance(v, dict) for v in agg.values()):
+        raise BadRecord("it has no 'aggregate' table of variants")
+    cfg = (doc.get("config") or {}) if isinstance(doc.get("config"), dict) else {}
+    prov = doc.get("provenance") if isinstance(doc.get("provenance"), dict) else {}
+    dataset = doc.get("dataset") if isinstance(doc.get("dataset"), dict) else {}
+    models = {}
+    for name, m in (prov.get("models") or {}).items():
+        if isinstance(m, dict) and name in agg:
+            models[name] = resolve_checkpoint(m.get("checkpoint"), m.get("checkpoint_sha256"), m.get("model"), roots)
+    if "plmd" in agg and "plmd" not in models:  # format 1: the checkpoint path and weights hash only
+        sha = (doc.get("checkpoint_files") or {}).get("model.safetensors")
+        models["plmd"] = resolve_checkpoint(cfg.get("checkpoint"), sha, None, roots)
+    # Without a recorded scene set, the dataset folder's name and the split name the pairs (the
+    # name, not the path: the same dataset is often given relative here and absolute there).
+    root = Path(str(dataset.get("root", cfg.get("data", "?")))).name
+    scene_set = prov.get("scene_set") or f"{root}:{dataset.get('split', cfg.get('split', '?'))}"
+    pairs = dataset.get("pairs")
+    return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
+                   cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"))
+
+
+# ---- benchmarks ----------------------------------------------------------------------------------
+
+
+def read_benchmark(folder: Path, rel: str) -> BenchRun:
+    doc = _load_json(folder / "benchmark.json")
+    if doc.get("format") not in (None, BENCHMARK_FORMAT):
+        raise BadRecord(f"format is {doc.get('format')!r}, not {BENCHMARK_FORMAT!r}")
+    results = doc.get("results")
+    if not isinstance(results, list) or not results:
+        raise BadRecord("it has no 'results' list")
+    completion = tuple(r for r in results if isinstance(r, dict) and "gflops_per_step" in r)
+    navigation = tuple(r for r in results if isinstance(r, dict) and "episodes_per_min" in r)
+    if len(completion) + len(navigation) != len(results):
+        raise BadRecord("some results are neither completion entries (gflops_per_step) nor navigation entries (episodes_per_min)")
+    return BenchRun(rel, completion, navigation, _machine(doc))
+
+
+# ---- the scan ------------------------------------------------------------------------------------
+
+
+def _is_checkpoint(folder: Path) -> bool:
+    try:
+        return json.loads((folder / "config.json").read_text()).get("format") == CHECKPOINT_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def load_records(runs: str | os.PathLike, cwd: str | os.PathLike | None = None) -> Records:
+    """Every record under `runs` (any depth); records do not nest, so a record folder is not entered."""
+    root = Path(runs)
+    if not root.is_dir():
+        raise PlmdError(f"{root} is not a folder of run records; pass --runs DIR (the --out folders of navigate / evaluate).")
+    cwd = Path(cwd) if cwd else Path.cwd()
+    roots = [cwd, root, root.parent]  # where a relative checkpoint path in a record may be anchored
+    recs = Records(root)
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
+        folder = Path(dirpath)
+        rel = folder.relative_to(root).as_posix()
+        files = set(filenames)
+        readers = [("run.json", lambda: recs.nav.append(read_navigation(folder, rel, roots))),
+                   ("evaluation.json", lambda: recs.evals.append(read_evaluation(folder, rel, roots))),
+                   ("benchmark.json", lambda: recs.bench.append(read_benchmark(folder, rel)))]
+        found = False
+        for name, read in readers:
+            if name in files:
+                found = True
+                try:
+                    read()
+                except BadRecord as e:
+                    recs.warnings.append(f"skipped {(folder / name)}: {e}.")
+        if not found and "pairs.jsonl" in files and "config.json" in files:
+            recs.notes.append(f"{folder} holds an unfinished evaluation (no evaluation.json yet); rerunning its "
+                              "plmd evaluate command resumes it.")
+            found = True
+        if not found and "config.json" in files and _is_checkpoint(folder):
+            try:
+                recs.checkpoints[rel] = checkpoint_identity(folder) | {"config": read_checkpoint_config(folder)}
+            except PlmdError as e:
+                recs.warnings.append(f"skipped checkpoint {folder}: {e}")
+            found = True
+        if found or {"manifest.jsonl", "collect_config.json"} & files:  # a record, checkpoint or dataset: nothing inside to read
+            dirnames[:] = []
+    for run in recs.nav:
+        if run.num_episodes and len(run.episodes) < run.num_episodes:
+            recs.notes.append(f"{root / run.rel} is unfinished: {len(run.episodes)} of {run.num_episodes} episodes.")
+        if run.duplicates:
+            recs.notes.append(f"{root / run.rel / 'episodes.jsonl'} repeats {run.duplicates} episode(s); the first record of each counts.")
+    return recs

@@ -1,0 +1,38 @@
+"""The report's tables by name: what each shows and the builder that lays it out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from plmd_cli.report.tables import efficiency, maps, nav
+
+
+@dataclass(frozen=True)
+class TableDef:
+    build: Callable  # (ctx[, task]) -> Table
+    about: str
+    paper: str  # where the layout comes from
+    task: str | None = None  # the one task of a single-task table (overridable with --task)
+
+
+TABLES: dict[str, TableDef] = {
+    "main": TableDef(nav.main, "SR / SPL of each strategy with and without PLMD, per task", "Table 1"),
+    "diffusion": TableDef(nav.diffusion, "IR-SDE vs StrDiffusion vs PLMD: SR, SPL and PSNR", "Table 2", "mron"),
+    "ablations": TableDef(nav.ablations, "w/o G_phi, w/o obstacle map, w/o clustering, image replacement", "Table 3"),
+    "frequency": TableDef(nav.frequency, "Diffuse@[x,y] schedules: SR, SPL, mean steps (--plot draws it)", "Figure 5"),
+    "cluster-weights": TableDef(nav.cluster_weights, "density / size / distance weights of goal clusters",
+                                "appendix, cluster weights", "mron"),
+    "steps": TableDef(nav.steps, "diffusion steps T: SR and time", "appendix, Tables A.14", "iin"),
+    "network": TableDef(nav.network, "CNN vs attention vs SPADE fusion: SR and time", "appendix, network ablation", "iin"),
+    "memorization": TableDef(maps.memorization, "PLMD vs nearest-neighbour retrieval on unknown cells", "Table 5"),
+    "quality": TableDef(maps.quality, "every evaluate variant and metric (the README's table)", "README"),
+    "efficiency": TableDef(lambda ctx: [efficiency.flops(ctx), efficiency.time_share(ctx)],
+                           "FLOPs and time per completion; PLMD's share of navigation time", "Table 4 and A.8"),
+}
+
+
+def build_tables(name: str, ctx, task: str | None = None) -> list:
+    d = TABLES[name]
+    out = d.build(ctx, task or d.task) if d.task else d.build(ctx)
+    return out if isinstance(out, list) else [out]
