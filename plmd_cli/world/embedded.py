@@ -218,6 +218,19 @@ class EmbeddedSimulator:
         self.steps += 1
         return self._observe(collided)
 
+    def geodesic_distance(self, a_xy, b_xy) -> float:
+        """Shortest navigable path (m) from a to b, or to the nearest of several b ((K, 2)); inf if
+        unreachable. One fast-marching field over the scene's navigable cells, cached by target set."""
+        if self.scene is None:
+            raise PlmdError("the simulator has no scene; call reset(scene, start) first.")
+        targets = np.atleast_2d(np.asarray(b_xy, dtype=np.float64))
+        if targets.size == 0:
+            return math.inf
+        start = self.scene._nearest_navigable_cell(float(a_xy[0]), float(a_xy[1]))
+        if start is None:
+            return math.inf
+        return float(self.scene.geodesic_field(targets[:, :2])[start])
+
     # -- helpers
     @property
     def true_pose(self) -> Pose:

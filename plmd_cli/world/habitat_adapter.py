@@ -23,6 +23,44 @@ INSTALL_HINT = (
 )
 
 
+def habitat_position(x: float, y: float, height: float = 0.0) -> list[float]:
+    """plmd (x, y) on the floor at `height` -> habitat [x, y_up, z]."""
+    return [float(x), float(height), float(-y)]
+
+
+def plmd_xy(position) -> tuple[float, float]:
+    """habitat [x, y_up, z] -> plmd (x, y)."""
+    return float(position[0]), float(-position[2])
+
+
+def habitat_rotation(heading: float, elevation: float = 0.0) -> list[float]:
+    """plmd heading and camera elevation (radians) -> habitat quaternion [x, y, z, w]:
+    a yaw about +y (yaw = heading - pi/2, habitat looks along -z) followed by a pitch about the
+    camera's +x (positive looks up)."""
+    yaw = heading - math.pi / 2
+    cy, sy, cp, sp = math.cos(yaw / 2), math.sin(yaw / 2), math.cos(elevation / 2), math.sin(elevation / 2)
+    # q_yaw (0, sy, 0, cy) times q_pitch (sp, 0, 0, cp)
+    return [cy * sp, sy * cp, -sy * sp, cy * cp]
+
+
+def plmd_orientation(rotation) -> tuple[float, float]:
+    """habitat quaternion [x, y, z, w] -> (plmd heading in (-pi, pi], camera elevation)."""
+    x, y, z, w = (float(v) for v in rotation)
+    n = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
+    x, y, z, w = x / n, y / n, z / n, w / n
+    # the camera's forward axis -z rotated by the quaternion
+    fx = -(2 * (x * z + w * y))
+    fy = -(2 * (y * z - w * x))
+    fz = -(1 - 2 * (x * x + y * y))
+    heading = math.atan2(-fz, fx)  # plmd (x, y) = habitat (x, -z)
+    return heading, math.asin(max(-1.0, min(1.0, fy)))
+
+
+def plmd_heading(rotation) -> float:
+    """habitat quaternion [x, y, z, w] -> plmd heading in (-pi, pi]."""
+    return plmd_orientation(rotation)[0]
+
+
 def _import_habitat():
     try:
         import habitat_sim  # noqa: F401
@@ -116,7 +154,7 @@ class HabitatSimulator:
     def reset(self, scene, start: Pose) -> Observation:
         self._load(str(scene))
         state = self._hs.AgentState()
-        state.position = np.array([start.x, 0.0, -start.y], np.float32)
+        state.position = np.array(habitat_position(start.x, start.y), np.float32)
         yaw = start.heading - math.pi / 2
         state.rotation = self._hs.utils.common.quat_from_angle_axis(yaw, np.array([0.0, 1.0, 0.0]))
         agent = self._sim.get_agent(0)
@@ -153,12 +191,23 @@ class HabitatSimulator:
         self.steps += 1
         return self._observe(obs, collided)
 
+    def geodesic_distance(self, a_xy, b_xy) -> float:
+        """habitat-sim's navmesh shortest path (m) from a to b, or to the nearest of several b."""
+        if self._sim is None:
+            raise PlmdError("the habitat simulator has no scene; call reset(scene, start) first.")
+        targets = np.atleast_2d(np.asarray(b_xy, dtype=np.float64))
+        height = float(self._sim.get_agent(0).get_state().position[1])
+        path = self._hs.MultiGoalShortestPath()
+        path.requested_start = np.array(habitat_position(a_xy[0], a_xy[1], height), np.float32)
+        path.requested_ends = [np.array(habitat_position(x, y, height), np.float32) for x, y in targets[:, :2]]
+        if not self._sim.pathfinder.find_path(path):
+            return math.inf
+        return float(path.geodesic_distance)
+
     def _pose(self) -> Pose:
         st = self._sim.get_agent(0).get_state()
         q = st.rotation
-        # rotation about +y: yaw = 2 * atan2(q.y, q.w)
-        yaw = 2.0 * math.atan2(float(q.y), float(q.w))
-        heading = (yaw + math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
+        heading = plmd_heading([q.x, q.y, q.z, q.w])
         return Pose(float(st.position[0]), float(-st.position[2]), heading, self._elevation)
 
     def _observe(self, obs, collided: bool) -> Observation:

@@ -1,7 +1,8 @@
 """The simulator protocol every world implements (embedded ray-caster, habitat-sim adapter).
 
 habitat-like and deliberately small: `reset(scene, start)` then `step(action)`; each returns an
-Observation. Mapping, data collection and navigation consume only these types, so they run
+Observation; `geodesic_distance(a_xy, b_xy)` is the shortest navigable path in metres (as
+habitat-sim's), so navigation metrics such as SPL work on every world. Mapping, data collection and navigation consume only these types, so they run
 unchanged on any world that implements them.
 
 Frames: world x/y horizontal metres, z up (see plmd_cli.core.grid). Heading is radians,
@@ -94,3 +95,8 @@ class Simulator(Protocol):
     def reset(self, scene, start: Pose) -> Observation: ...
 
     def step(self, action: Action | str) -> Observation: ...
+
+    def geodesic_distance(self, a_xy, b_xy) -> float:
+        """Metres of the shortest navigable path from point a to point b, or to the nearest of
+        several points b ((K, 2)); inf when none is reachable. Needs a scene (after reset)."""
+        ...
