@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.data.pairs import snapshot_pairs, split_by_scene
+from plmd_cli.data.pairs import snapshot_pairs, split_by_names, split_by_scene
 from plmd_cli.data.store import DatasetWriter
 from plmd_cli.labelmap import load_palette
 from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
@@ -44,6 +44,11 @@ class CollectConfig:
     crop_margin: int = 2
     mapper: MapperConfig = field(default_factory=MapperConfig)
     explore: ExploreConfig = field(default_factory=ExploreConfig)
+    # Options added after collections were made: recorded only when set, so an older run's
+    # collect_config.json stays byte-identical and resumes.
+    layout: str | None = None  # layout of .npy/.npz top-down maps in scene_dir (None: detected)
+    metres_per_pixel: float | None = None  # cell size of scene_dir maps that state none
+    val_scenes: tuple[str, ...] | None = None  # held-out scenes by name (--split-file), else val_fraction
 
     def validate(self) -> None:
         def bad(msg: str) -> None:
@@ -65,9 +70,21 @@ class CollectConfig:
             bad(f"--augment must be at least 1 (got {self.augment}); 1 means no rotated copies.")
         if not 0.0 <= self.val_fraction < 1.0:
             bad(f"--val-fraction must lie in [0, 1) (got {self.val_fraction}).")
+        if self.scene_dir is None and (self.layout is not None or self.metres_per_pixel is not None):
+            bad("--layout and --metres-per-pixel describe top-down maps in --scene-dir (or --from-maps); "
+                "procedural houses need neither.")
+        if self.metres_per_pixel is not None and not 0.001 <= self.metres_per_pixel <= 1.0:
+            bad(f"--metres-per-pixel must lie in [0.001, 1] (got {self.metres_per_pixel}); SemExp maps use 0.05.")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        for key in LATE_FIELDS:
+            if d[key] is None:
+                del d[key]
+        return d
+
+
+LATE_FIELDS = ("layout", "metres_per_pixel", "val_scenes")
 
 
 # ---- scenes ----------------------------------------------------------------------------------
@@ -96,13 +113,13 @@ def scene_refs(cfg: CollectConfig) -> list[SceneRef]:
 
 
 @functools.lru_cache(maxsize=2)
-def load_ref(source: str):
+def load_ref(source: str, layout: str | None = None, metres_per_pixel: float | None = None):
     from plmd_cli import world
 
     if source.startswith("procedural:"):
         return world.scene_from_house(world.generate_house(int(source.split(":", 1)[1])))
     try:
-        return world.load_scene(source)
+        return world.load_scene(source, layout=layout, metres_per_pixel=metres_per_pixel)
     except PlmdError:
         raise
     except Exception as e:  # noqa: BLE001 - any unreadable scene becomes one clear sentence
@@ -110,15 +127,27 @@ def load_ref(source: str):
                         "check that it is a supported scene file.") from None
 
 
-def check_scenes(refs: list[SceneRef]) -> None:
-    """Load each scene file once up front, so a bad file fails before any work starts."""
+def check_scenes(refs: list[SceneRef], cfg: CollectConfig | None = None) -> dict[str, dict]:
+    """Load each scene file once up front, so a bad file fails before any work starts; returns
+    the quality report of each top-down-map scene ({scene name: report})."""
+    quality = {}
     for ref in refs:
         if not ref.source.startswith("procedural:"):
-            load_ref(ref.source)
+            scene = load_ref(ref.source, *_scene_options(cfg))
+            if getattr(scene, "quality", None):
+                quality[ref.name] = scene.quality
+    return quality
 
 
-def split_scenes(refs: list[SceneRef], seed: int, val_fraction: float) -> dict[int, str]:
-    """{scene index: split}; see split_by_scene."""
+def _scene_options(cfg: CollectConfig | None) -> tuple:
+    return (None, None) if cfg is None else (cfg.layout, cfg.metres_per_pixel)
+
+
+def split_scenes(refs: list[SceneRef], seed: int, val_fraction: float,
+                 val_scenes: tuple[str, ...] | None = None, where: str = "--split-file") -> dict[int, str]:
+    """{scene index: split}: the named held-out scenes (split_by_names), else split_by_scene."""
+    if val_scenes is not None:
+        return split_by_names([r.index for r in refs], {r.index: r.name for r in refs}, val_scenes, where)
     return split_by_scene([r.index for r in refs], seed, val_fraction)
 
 
@@ -169,7 +198,7 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
     palette = load_palette(cfg.palette)
     writer = DatasetWriter(root, cfg.to_dict(), palette)
     unit = unit_name(ref, episode)
-    scene = load_ref(ref.source)
+    scene = load_ref(ref.source, *_scene_options(cfg))
     steps = set(range(cfg.every, cfg.steps + 1, cfg.every)) | {cfg.steps}
     mapper, snaps, _start = explore_episode(cfg, scene, [cfg.seed, ref.index, episode], steps)
     target = mapper.labels()
@@ -216,19 +245,20 @@ def run_jobs(fn: Callable, jobs: list[tuple], workers: int):
 
 # ---- the whole run ---------------------------------------------------------------------------
 def collect(cfg: CollectConfig, out: str | os.PathLike, workers: int = 1,
-            progress: Callable | None = None) -> dict:
+            progress: Callable | None = None, split_source: str = "--split-file") -> dict:
     """Collect (or resume) a dataset in `out`.
 
     `progress(total)` returns a context manager yielding `advance(n=1, status=None)`
-    (plmd_cli.cli.output.progress has that shape).
+    (plmd_cli.cli.output.progress has that shape); `split_source` names cfg.val_scenes' file in
+    messages. The result holds the quality report of every top-down-map scene.
     """
     cfg.validate()
     if workers < 1:
         raise PlmdError(f"--workers must be at least 1 (got {workers}).")
     palette = load_palette(cfg.palette)
     refs = scene_refs(cfg)
-    check_scenes(refs)
-    split = split_scenes(refs, cfg.seed, cfg.val_fraction)
+    quality = check_scenes(refs, cfg)
+    split = split_scenes(refs, cfg.seed, cfg.val_fraction, cfg.val_scenes, split_source)
     writer = DatasetWriter(out, cfg.to_dict(), palette)
     complete = writer.open()
     units = [(ref, ep) for ref in refs for ep in range(cfg.episodes_per_scene)]
@@ -249,4 +279,5 @@ def collect(cfg: CollectConfig, out: str | os.PathLike, workers: int = 1,
         "out": str(out), "counts": meta["counts"], "resumed_units": len(units) - len(todo),
         "ran_units": len(results),
         "mean_explored_fraction": float(np.mean(fr)) if fr else None,
+        **({"scene_quality": quality} if quality else {}),
     }

@@ -1,8 +1,13 @@
-"""Turning one snapshot of an episode into training pairs: shared by `collect` and `--from-maps`."""
+"""Turning one snapshot of an episode into training pairs, and the scene split: shared by
+`collect` and `--from-maps`."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from plmd_cli.core.errors import PlmdError
 
 from plmd_cli.data.crop import View, crop_side_cells, make_views
 from plmd_cli.data.store import PairImages
@@ -52,3 +57,34 @@ def split_by_scene(scenes: list, seed: int, val_fraction: float) -> dict:
     order = np.random.default_rng([seed, 0x5EED]).permutation(n)
     val = {scenes[int(i)] for i in order[:n_val]}
     return {s: ("val" if s in val else "train") for s in scenes}
+
+
+def read_split_file(path) -> tuple[str, ...]:
+    """The held-out (val) scene names of a split file: one name per line; blank lines and text
+    after `#` are ignored. Sorted, so the recorded config does not depend on the file's order."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PlmdError(f"--split-file {path} does not exist; write the held-out scene names in it, one per line.") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise PlmdError(f"--split-file {path} cannot be read ({e}); give a text file of scene names.") from None
+    names = [line.split("#", 1)[0].strip() for line in text.splitlines()]
+    names = sorted({n for n in names if n})
+    if not names:
+        raise PlmdError(f"--split-file {path} names no scenes; write the held-out scene names in it, one per line.")
+    return tuple(names)
+
+
+def split_by_names(scenes: list, names: dict, val_scenes, where: str = "--split-file") -> dict:
+    """{scene key: split} with exactly the scenes named in `val_scenes` held out; `names` maps
+    each key to the scene's name. Names that match no scene are an error (a typo would otherwise
+    silently move a scene into training)."""
+    known = {names[s] for s in scenes}
+    missing = sorted(set(val_scenes) - known)
+    if missing:
+        shown = ", ".join(sorted(known)[:8]) + (", ..." if len(known) > 8 else "")
+        raise PlmdError(f"{where} names scene(s) {', '.join(missing[:5])} that this collection does not have "
+                        f"(its scenes: {shown}); fix the names.")
+    val = set(val_scenes)
+    return {s: ("val" if names[s] in val else "train") for s in scenes}

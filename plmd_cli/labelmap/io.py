@@ -1,4 +1,4 @@
-"""Reading and writing label maps: PNG/JPEG visual maps and .npy/.npz map tensors.
+"""Reading and writing label maps: PNG/JPEG visual maps and .npy/.npz map arrays (layouts.py).
 
 Images in any common mode load as RGB uint8: RGBA and LA are composited so that transparent
 pixels read as unknown (white), palette (P) images are expanded, and 16-bit images are scaled
@@ -21,6 +21,7 @@ from plmd_cli.labelmap.convert import (
     rgb_to_labels,
     tensor_to_labels,
 )
+from plmd_cli.labelmap.layouts import load_array, partial_to_labels, read_layout_array
 from plmd_cli.labelmap.palette import Palette
 
 TENSOR_SUFFIXES = (".npy", ".npz")
@@ -68,10 +69,19 @@ def _to_rgb(im) -> np.ndarray:
 def read_label_map(
     path: str | os.PathLike, palette: Palette, snap: bool = False, tolerance: float | None = None
 ) -> np.ndarray:
-    """A visual label map image or a map tensor file -> label grid in `palette`."""
+    """A visual label map image or a map array file -> label grid in `palette`.
+
+    Arrays may be in any partial-map layout (plmd's tensor, a JSON layout with an `explored`
+    channel); top-down maps (SemExp / PONI one-hot) need the scene rules of
+    plmd_cli.world.topdown.read_map_labels, which reads every kind, images included.
+    """
     path = Path(path)
     if path.suffix.lower() in TENSOR_SUFFIXES:
-        return tensor_to_labels(read_map_tensor(path, palette))
+        arr = read_layout_array(path, palette)
+        if arr.layout.kind != "partial":
+            raise PlmdError(f"{path} is a top-down map (layout '{arr.layout.name}'); read it with "
+                            "plmd_cli.world.topdown.read_map_labels, as the plmd commands do.")
+        return partial_to_labels(arr.array, arr.layout, palette)
     rgb = read_image_rgb(path)
     lossy = path.suffix.lower() in LOSSY_SUFFIXES
     try:
@@ -88,43 +98,39 @@ def write_label_map(path: str | os.PathLike, labels: np.ndarray, palette: Palett
 def read_map_tensor(path: str | os.PathLike, palette: Palette | None = None) -> np.ndarray:
     """(n+4, H, W) map tensor from .npy, or .npz (key 'map', or its only array)."""
     path = Path(path)
-    if not path.exists():
-        raise PlmdError(f"{path} does not exist; check the path.")
-    try:
-        loaded = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as e:
-        raise PlmdError(f"{path} is not a readable .npy/.npz array file ({e}).") from None
-    if isinstance(loaded, np.lib.npyio.NpzFile):
-        with loaded:
-            keys = list(loaded.keys())
-            if "map" in keys:
-                arr = loaded["map"]
-            elif len(keys) == 1:
-                arr = loaded[keys[0]]
-            else:
-                raise PlmdError(f"{path} holds arrays {keys}; store the map tensor under the key 'map'.")
-    else:
-        arr = loaded
+    arr, _meta = load_array(path)
     if arr.ndim != 3:
         raise PlmdError(f"{path}: a map tensor must have shape (n+4, H, W), got {arr.shape}.")
     if palette is not None and arr.shape[0] != palette.n + 4:
         raise PlmdError(
             f"{path} has {arr.shape[0]} channels but palette '{palette.name}' needs "
-            f"{palette.n + 4} ({palette.n} categories + 4); pass the matching --palette."
+            f"{palette.n + 4} ({palette.n} categories + 4); pass the matching --palette, or --layout "
+            "when the file is a top-down map in another layout."
         )
     if not np.issubdtype(arr.dtype, np.number) or not np.isfinite(arr).all():
         raise PlmdError(f"{path}: the map tensor must hold finite numbers.")
     return arr.astype(np.float32, copy=False)
 
 
-def write_map_tensor(path: str | os.PathLike, tensor: np.ndarray) -> Path:
-    """Write a map tensor atomically as .npy or compressed .npz (key 'map')."""
+def write_map_tensor(path: str | os.PathLike, tensor: np.ndarray, *, metres_per_pixel: float | None = None,
+                     origin: tuple[float, float] | None = None, layout: str | None = None) -> Path:
+    """Write a map array atomically as .npy or compressed .npz (key 'map'); an .npz also keeps the
+    cell size, origin and layout name when given (a .npy holds the bare array)."""
     path = Path(path)
     buf = io.BytesIO()
     if path.suffix.lower() == ".npz":
-        np.savez_compressed(buf, map=np.asarray(tensor, dtype=np.float32))
+        extra = {}
+        if metres_per_pixel is not None:
+            extra["metres_per_pixel"] = np.float64(metres_per_pixel)
+        if origin is not None:
+            extra["origin"] = np.asarray(origin, np.float64)
+        if layout is not None:
+            extra["layout"] = np.asarray(layout)
+        data = np.asarray(tensor)
+        np.savez_compressed(buf, map=data if data.dtype in (np.uint8, bool) else data.astype(np.float32), **extra)
     elif path.suffix.lower() == ".npy":
-        np.save(buf, np.asarray(tensor, dtype=np.float32))
+        data = np.asarray(tensor)
+        np.save(buf, data if data.dtype in (np.uint8, bool) else data.astype(np.float32))
     else:
         raise PlmdError(f"{path}: map tensors are written as .npy or .npz.")
     return atomic_write_bytes(path, buf.getvalue())

@@ -4,7 +4,8 @@
   (walls with door openings, floors, ceilings, furniture parts); `generate_scene(seed)` makes
   and meshes one without a file;
 - mesh (.glb/.gltf/.obj/.ply) with a category table: plmd_cli.world.meshfile;
-- top-down semantic map (.npy/.npz one-hot, or a visual label-map .png): plmd_cli.world.topdown.
+- top-down map (.npy/.npz in a registered or JSON layout, or a visual label-map .png):
+  plmd_cli.world.topdown.
 """
 
 from __future__ import annotations
@@ -24,9 +25,12 @@ from plmd_cli.world.topdown import scene_from_topdown_file
 from plmd_cli.world.types import AgentSpec
 
 
-def load_scene(path, *, agent_radius_m: float = AgentSpec().radius_m) -> Scene:
+def load_scene(path, *, agent_radius_m: float = AgentSpec().radius_m, layout: str | None = None,
+               metres_per_pixel: float | None = None) -> Scene:
     """A Scene from a house JSON, a mesh (.glb/.gltf/.obj/.ply with a category table), or a
-    top-down semantic map (.npy/.npz one-hot, or a visual label-map .png in the plmd palette)."""
+    top-down map (.npy/.npz in any layout of plmd_cli.labelmap.layouts, `layout` when its channel
+    count does not say; or a visual label-map .png in the plmd palette). `metres_per_pixel` is
+    the cell size of top-down maps that state none (a .png: 5 cm)."""
     path = Path(path)
     if not path.exists():
         raise PlmdError(f"scene file {path} does not exist; generate houses with `plmd scenes generate`.")
@@ -36,7 +40,8 @@ def load_scene(path, *, agent_radius_m: float = AgentSpec().radius_m) -> Scene:
     if suffix == ".json":
         scene = scene_from_house(House.load(path), agent_radius_m=agent_radius_m, name=path.stem)
     elif suffix in (".npy", ".npz", ".png"):
-        scene = scene_from_topdown_file(path, agent_radius_m=agent_radius_m)
+        scene = scene_from_topdown_file(path, agent_radius_m=agent_radius_m, layout=layout,
+                                        metres_per_pixel=metres_per_pixel)
     else:
         scene = scene_from_mesh_file(path, agent_radius_m=agent_radius_m)
     scene.path = str(path)

@@ -1,21 +1,39 @@
-"""Scenes from top-down semantic maps: .npy/.npz one-hot maps and visual label-map .png files.
+"""Scenes and label grids from top-down maps: .npy/.npz arrays in any layout
+(plmd_cli.labelmap.layouts: SemExp, PONI, plmd's tensor, a JSON layout) and label-map images.
 
-Top-down semantic map (the layout of SemExp / PONI precomputed ObjectNav maps): a (C, H, W)
-one-hot (or boolean / 0-1 float) array at 5 cm per cell; channel 0 = navigable floor, channels
-1..C-1 = the SemExp categories in order (chair, couch, potted plant, bed, toilet, tv,
-dining-table, oven, sink, refrigerator, book, clock, vase, cup, bottle). Row grows with y, column
-with x (plmd_cli.core.grid). A .npz may carry `map` (or `semmap`), `origin` = (x, y) of cell
-(0, 0)'s corner in metres, `resolution` (metres per cell) and `categories` (names of channels
-1..); a bare .npy uses origin (0, 0) and 5 cm. Extrusion: every category cell becomes a column of
-the category's typical height (TYPICAL_HEIGHT_M); cells that are neither floor nor category but
-lie within 30 cm of one become 2.5 m walls; each connected blob of a category is one instance.
+A one-hot top-down map (SemExp, PONI) says where the robot can stand, not where the walls are.
+The rules that turn it into layers (floor, navigable, obstacles, objects), in order:
 
-A visual label-map .png (plmd palette; row 0 = smallest y, origin (0, 0), 5 cm) works too: free
-cells are the floor, category cells the objects, obstacle cells next to the floor become walls.
+1. speckle: a navigable layer sampled from a navmesh has one-cell holes; a binary closing with
+   a 3 x 3 square (SPECKLE_CLOSING) fills holes and gaps up to 2 cells (10 cm) wide, narrower
+   than any obstacle an eroded layer can show (erosion widens an obstacle by twice the radius);
+2. the eroded margin: when the layout says the layer is eroded by r (semexp16, poni: 0.18 m),
+   the floor is the layer dilated by a disc of round(r / cell) cells, minus objects and walls,
+   and the navigable area is the layer itself: no second erosion. A layer that is not eroded is
+   the floor, and the navigable area is that floor eroded by the agent radius, as Scene does;
+3. walls only where the map says non-navigable: the footprint is floor + objects + wall
+   channel, closed with a 0.5 m disc (so a counter or wardrobe against a wall is filled in),
+   holes filled; its cells that are neither floor nor object, plus a 0.1 m band around it, are
+   obstacles. An obstacle piece that reaches the band is structure (2.5 m walls), a free-standing
+   one is furniture of unknown kind (0.8 m);
+4. objects solid: each connected blob of a category is one instance, a column of the category's
+   typical height with no floor inside (a tall object's inside must not be walkable);
+5. every navigable piece (4-connected) is kept; episodes start in the largest.
+
+`TopdownLayers.quality` reports navigable area, footprint, their ratio and the pieces (shown by
+`plmd scenes show`, returned by `plmd collect --scene-dir`). A scene is refused, in one
+sentence, when its navigable area is under MIN_NAVIGABLE_SHARE of the footprint or its
+navigable layer covers most of the map's border (the channel holds out-of-bounds instead).
+
+Label-map images and partial maps (plmd palette unless told; images: origin (0, 0), 5 cm):
+free cells are the floor, obstacle cells the walls and furniture as drawn, category cells the
+objects; unknown cells stay empty. Row grows with y, column with x (plmd_cli.core.grid).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,132 +45,380 @@ from plmd_cli.labelmap import (
     CATEGORY_BASE,
     DEFAULT_PALETTE,
     FREE,
+    OBSTACLE,
+    UNKNOWN,
+    Layout,
+    LayoutArray,
+    canonical_category,
+    category_labels,
+    get_layout,
     load_palette,
+    partial_to_labels,
     read_label_map,
+    read_layout_array,
 )
+from plmd_cli.labelmap.io import TENSOR_SUFFIXES
+from plmd_cli.labelmap.layouts import AGENT, EXPLORED, IGNORE, NAVIGABLE, OBSTACLE_ROLE, PAST, WALL
+from plmd_cli.labelmap.palette import normalise_name
 from plmd_cli.world.mesh import STRUCTURE_MATERIALS, MeshBuilder, make_textures
 from plmd_cli.world.scene import Instance, Scene
 from plmd_cli.world.types import AgentSpec
 
-SEMEXP_CATEGORIES = [
-    "chair", "couch", "potted plant", "bed", "toilet", "tv", "dining-table", "oven", "sink",
-    "refrigerator", "book", "clock", "vase", "cup", "bottle",
-]
-# Typical top heights (m) for extruding a top-down map, from the furniture table (furniture.py).
+SPECKLE_CLOSING = np.ones((3, 3), bool)
+FOOTPRINT_CLOSING_M = 0.5
+WALL_BAND_M = 0.10
+WALL_HEIGHT_M = 2.5
+FURNITURE_HEIGHT_M = 0.8
+MIN_NAVIGABLE_SHARE = 0.10  # measured: exported procedural houses 0.38-0.55; the broken scenes of issue 14 ~0.01
+MAX_BORDER_SHARE = 0.5
+IMAGE_METRES_PER_PIXEL = 0.05  # label-map images state no scale: plmd's 5 cm cells
+# Typical top heights (m) for extruding objects, from the furniture table (furniture.py), by
+# normalised name; other categories get DEFAULT_OBJECT_HEIGHT_M.
 TYPICAL_HEIGHT_M = {
     "chair": 0.88, "couch": 0.85, "potted plant": 0.80, "bed": 0.60, "toilet": 0.78, "tv": 1.15,
-    "dining-table": 0.76, "oven": 0.92, "sink": 0.90, "refrigerator": 1.84, "book": 0.78,
-    "clock": 0.90, "vase": 0.95, "cup": 0.85, "bottle": 0.95,
+    "dining table": 0.76, "oven": 0.92, "sink": 0.90, "refrigerator": 1.84, "book": 0.78,
+    "clock": 0.90, "vase": 0.95, "cup": 0.85, "bottle": 0.95, "cabinet": 0.90, "chest of drawers": 0.90,
+    "counter": 0.90, "bathtub": 0.55, "shower": 2.0, "stool": 0.45, "fireplace": 1.0,
 }
-WALL_HEIGHT_M = 2.5
-WALL_BAND_M = 0.30
+DEFAULT_OBJECT_HEIGHT_M = 0.8
 
 
-def read_topdown_file(path: Path):
-    """(one-hot bool (C, H, W), GridSpec, channel category names) from a .npy/.npz map."""
-    try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as z:
-                key = next((k for k in ("map", "semmap", "sem_map") if k in z.files), None)
-                if key is None:
-                    raise PlmdError(f"{path} has no `map` array (found {sorted(z.files)}); save the (C, H, W) map under the key `map`.")
-                arr = np.asarray(z[key])
-                origin = tuple(float(v) for v in z["origin"]) if "origin" in z.files else (0.0, 0.0)
-                res = float(z["resolution"]) if "resolution" in z.files else 0.05
-                cats = [str(c) for c in z["categories"]] if "categories" in z.files else None
-        else:
-            arr = np.load(path, allow_pickle=False)
-            origin, res, cats = (0.0, 0.0), 0.05, None
-    except PlmdError:
-        raise
-    except Exception as e:  # numpy raises many types for corrupt files
-        raise PlmdError(f"{path} is not a readable .npy/.npz top-down map ({type(e).__name__}); save a (C, H, W) array with numpy.") from e
-    if arr.ndim != 3 or arr.shape[0] < 2 or min(arr.shape[1:]) < 4:
-        raise PlmdError(f"{path} holds an array of shape {arr.shape}; a top-down map must be (C, H, W) with channel 0 navigable and channels 1.. the categories.")
-    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool) or not np.isfinite(arr).all():
-        raise PlmdError(f"{path} must hold finite numbers (one-hot 0/1), got dtype {arr.dtype}.")
-    if not (0.005 <= res <= 1.0):
-        raise PlmdError(f"{path} has resolution {res} m per cell; expected about 0.05.")
-    n_cat = arr.shape[0] - 1
-    cats = cats or SEMEXP_CATEGORIES[:n_cat]
-    if len(cats) != n_cat:
-        raise PlmdError(f"{path} has {n_cat} category channels but names {len(cats)} categories; give one name per channel 1..{n_cat} (SemExp has 15).")
-    onehot = arr > 0.5
-    if not onehot[0].any():
-        raise PlmdError(f"{path} has no navigable cells in channel 0; channel 0 must mark the navigable floor.")
-    grid = GridSpec(arr.shape[1], arr.shape[2], res, origin[0], origin[1])
-    return onehot, grid, list(cats)
+def _dilate(mask: np.ndarray, r: float) -> np.ndarray:
+    """Cells within centre distance r (cells) of the mask: a disc, as mapping.disc.disk."""
+    return ndimage.distance_transform_edt(~mask) <= r
 
 
-def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str], *, name: str = "topdown",
-                       agent_radius_m: float = AgentSpec().radius_m, seed: int = 0) -> Scene:
-    """Extrude a (C, H, W) one-hot top-down map into walls and object columns."""
-    palette = load_palette(DEFAULT_PALETTE)
-    canon = []
-    for c in categories:
-        try:
-            canon.append(palette.categories[palette.category_index(c)])
-        except PlmdError:
-            canon.append(c)
-    scene_cats = list(palette.categories) + [c for c in canon if c not in palette.categories]
-    C, H, W = onehot.shape
+def _erode(mask: np.ndarray, r: float) -> np.ndarray:
+    return ndimage.distance_transform_edt(mask) > r
+
+
+def object_height(name: str) -> float:
+    plmd = load_palette(DEFAULT_PALETTE)
+    for key in (normalise_name(name), normalise_name(canonical_category(name, plmd))):
+        if key in TYPICAL_HEIGHT_M:
+            return TYPICAL_HEIGHT_M[key]
+    return DEFAULT_OBJECT_HEIGHT_M
+
+
+# ---- layers ----------------------------------------------------------------------------------
+
+
+@dataclass
+class TopdownLayers:
+    """Bool layers on `grid` (the map plus `pad` cells each side: the scene's grid)."""
+
+    grid: GridSpec
+    pad: int
+    floor: np.ndarray
+    navigable: np.ndarray
+    obstacle: np.ndarray
+    structure: np.ndarray  # the obstacle cells that are walls; the rest is furniture
+    cat_of: np.ndarray  # int16 index into names, -1 none
+    names: list[str]
+    start_region: np.ndarray  # the largest navigable piece
+    quality: dict = field(default_factory=dict)
+
+    def labels(self, palette) -> tuple[np.ndarray, dict[str, str], dict[str, int]]:
+        """The map's label grid in `palette` on the map's own cells (padding removed), the
+        categories spelled differently there, and {category the palette lacks: cells} (obstacle)."""
+        out = np.full(self.grid.shape, UNKNOWN, np.int16)
+        out[self.floor] = FREE
+        out[self.obstacle] = OBSTACLE
+        lut, renamed, missing = category_labels(self.names, palette)
+        has = self.cat_of >= 0
+        out[has] = np.asarray(lut + [OBSTACLE], np.int16)[self.cat_of[has]]
+        counts = np.bincount(self.cat_of[has], minlength=len(self.names))
+        unmapped = {}
+        for k, name in enumerate(self.names):
+            if name in missing and counts[k]:
+                unmapped[name] = unmapped.get(name, 0) + int(counts[k])
+        p = self.pad
+        return out[p:-p, p:-p], renamed, unmapped
+
+
+def _padded(grid: GridSpec, pad: int) -> GridSpec:
     res = grid.metres_per_pixel
-    # One label per cell: the last category channel wins over earlier ones and over floor.
-    cat_of = np.full((H, W), -1, np.int64)
-    for k in range(1, C):
-        cat_of[onehot[k]] = k - 1
-    floor = onehot[0] | (cat_of >= 0)
-    near = ndimage.distance_transform_edt(~floor) * res <= WALL_BAND_M
-    wall = near & ~floor
-    # Instances = connected blobs of one category.
+    return GridSpec(grid.height + 2 * pad, grid.width + 2 * pad, res,
+                    round(grid.origin_x - pad * res, 6), round(grid.origin_y - pad * res, 6))
+
+
+def _pad_cells(res: float) -> int:
+    # room for the footprint closing and the wall band, so neither touches the array's edge
+    return int(math.ceil((FOOTPRINT_CLOSING_M + WALL_BAND_M) / res)) + 2
+
+
+def layers_from_onehot(nav0: np.ndarray, wall0: np.ndarray, cat_of: np.ndarray, names: list[str], grid: GridSpec, *,
+                       eroded_m: float = 0.0, agent_radius_m: float = AgentSpec().radius_m,
+                       source: str = "map", check: bool = True) -> TopdownLayers:
+    """Layers from a one-hot top-down map's navigable, wall and category (index, -1 none) arrays."""
+    res = grid.metres_per_pixel
+    pad = _pad_cells(res)
+    nav0, wall, cat_of = (np.pad(a, pad, constant_values=v) for a, v in ((nav0, False), (wall0, False), (cat_of, -1)))
+    cat = cat_of >= 0
+    blocked = cat | wall
+    nav = ndimage.binary_closing(nav0, SPECKLE_CLOSING) & ~blocked
+    filled = int((nav & ~nav0).sum())
+    if eroded_m > 0:
+        floor = _dilate(nav, round(eroded_m / res)) & ~blocked
+        navigable = nav
+    else:
+        floor, navigable = nav, None
+    known = floor | blocked
+    r = FOOTPRINT_CLOSING_M / res
+    footprint = ndimage.binary_fill_holes(_erode(_dilate(known, r), r)) | known
+    band = _dilate(footprint, WALL_BAND_M / res) & ~footprint
+    obstacle = (footprint | band) & ~floor & ~cat
+    structure = _touching(obstacle, band)
+    border = _border_share(nav0[pad:-pad, pad:-pad])
+    return _finish(grid, pad, floor, navigable, obstacle, structure, cat_of, names, footprint, agent_radius_m,
+                   {"eroded_m": eroded_m, "speckle_filled_m2": round(filled * res * res, 2),
+                    "navigable_border_share": round(border, 3)}, source, check)
+
+
+def layers_from_labels(labels: np.ndarray, palette, grid: GridSpec, *, agent_radius_m: float = AgentSpec().radius_m,
+                       source: str = "map", check: bool = True) -> TopdownLayers:
+    """Layers from a label grid: free = floor, obstacle = obstacles as drawn, categories = objects."""
+    pad = _pad_cells(grid.metres_per_pixel)
+    labels = np.pad(labels, pad, constant_values=UNKNOWN)
+    cat_of = np.where(labels >= CATEGORY_BASE, labels - CATEGORY_BASE, -1).astype(np.int16)
+    floor, obstacle = labels == FREE, labels == OBSTACLE
+    unknown = labels == UNKNOWN
+    # a wall is an obstacle piece that reaches the unknown outside; a piece inside the rooms is furniture
+    structure = _touching(obstacle, unknown)
+    footprint = ndimage.binary_fill_holes(~unknown)
+    return _finish(grid, pad, floor, None, obstacle, structure, cat_of, list(palette.categories), footprint,
+                   agent_radius_m, {"eroded_m": 0.0}, source, check)
+
+
+def _touching(mask: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """The 8-connected pieces of `mask` that touch a cell of `other`."""
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3)))
+    if n == 0:
+        return np.zeros_like(mask)
+    near = ndimage.binary_dilation(other, np.ones((3, 3), bool))
+    hit = np.zeros(n + 1, bool)
+    hit[np.unique(lab[near & mask])] = True
+    hit[0] = False
+    return hit[lab]
+
+
+def _border_share(nav: np.ndarray) -> float:
+    edge = np.concatenate([nav[0], nav[-1], nav[1:-1, 0], nav[1:-1, -1]])
+    return float(edge.mean()) if edge.size else 0.0
+
+
+def _finish(grid, pad, floor, navigable, obstacle, structure, cat_of, names, footprint, agent_radius_m, extra,
+            source, check) -> TopdownLayers:
+    res = grid.metres_per_pixel
+    if navigable is None:
+        navigable = floor & (ndimage.distance_transform_edt(floor) * res >= agent_radius_m + res / 2)
+    lab, n = ndimage.label(navigable)
+    sizes = np.bincount(lab.ravel())[1:]
+    start = lab == (int(np.argmax(sizes)) + 1) if n else np.zeros_like(navigable)
+    area = float(navigable.sum()) * res * res
+    foot = float(footprint.sum()) * res * res
+    quality = {
+        "navigable_m2": round(area, 2), "footprint_m2": round(foot, 2),
+        "navigable_share": round(area / foot, 3) if foot else 0.0, "pieces": int(n),
+        "piece_m2": [round(float(s) * res * res, 2) for s in sorted(sizes, reverse=True)[:5]],
+        "start_piece_m2": round(float(start.sum()) * res * res, 2), **extra,
+    }
+    layers = TopdownLayers(_padded(grid, pad), pad, floor, navigable, obstacle, structure & obstacle,
+                           cat_of.astype(np.int16), list(names), start, quality)
+    if check:
+        check_quality(quality, source)
+    return layers
+
+
+def check_quality(q: dict, source: str) -> None:
+    """Refuse a scene whose navigable area is implausible against its map, in one sentence."""
+    fix = ("check that the navigable channel is the layout's first (pass --layout, or a JSON layout, when "
+           "the channels are in another order) and that the cell size is right")
+    if q.get("navigable_border_share", 0.0) > MAX_BORDER_SHARE:
+        raise PlmdError(f"{source}: the navigable layer covers {q['navigable_border_share']:.0%} of the map's border, "
+                        f"so it looks like out-of-bounds rather than floor; {fix}.")
+    if q["navigable_m2"] <= 0 or q["navigable_share"] < MIN_NAVIGABLE_SHARE:
+        raise PlmdError(f"{source}: only {q['navigable_m2']:.2f} m2 of its {q['footprint_m2']:.1f} m2 footprint is "
+                        f"navigable ({q['navigable_share']:.1%}, under {MIN_NAVIGABLE_SHARE:.0%}); {fix}.")
+
+
+def _onehot_parts(la: LayoutArray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    v = la.array > 0.5
+    lay = la.layout
+    nav = v[lay.index(NAVIGABLE)[0]]
+    wall = np.zeros(nav.shape, bool)
+    for ch in lay.index(WALL) + lay.index(OBSTACLE_ROLE):
+        wall |= v[ch]
+    cats = lay.categories()
+    cat_of = np.full(nav.shape, -1, np.int16)
+    for k, (ch, _) in enumerate(cats):  # the last category channel wins where several overlap
+        cat_of[v[ch]] = k
+    return nav, wall & (cat_of < 0), cat_of, [name for _, name in cats]
+
+
+def resolve_scale(la: LayoutArray, fallback: float | None) -> tuple[float | None, str]:
+    """The file's own cell size, else `fallback` (a --metres-per-pixel), else the layout's."""
+    if la.scale_source == "file":
+        return la.metres_per_pixel, "file"
+    if fallback is not None:
+        return float(fallback), "argument"
+    return la.metres_per_pixel, la.scale_source
+
+
+def layers_from_array(la: LayoutArray, palette, *, metres_per_pixel: float | None = None,
+                      agent_radius_m: float = AgentSpec().radius_m, check: bool = True) -> TopdownLayers:
+    """Layers of a map array in any layout; `check` refuses implausible scenes (see check_quality)."""
+    mpp, _ = resolve_scale(la, metres_per_pixel)
+    if mpp is None and la.layout.kind == "partial":
+        mpp = IMAGE_METRES_PER_PIXEL  # a mapper's state, like a label-map image, is in plmd's 5 cm cells
+    if mpp is None:
+        if check:
+            raise PlmdError(f"{la.path} states no cell size (layout '{la.layout.name}' has no metres_per_pixel and the "
+                            "file no `metres_per_pixel`); pass --metres-per-pixel or add it to the layout JSON.")
+        mpp = IMAGE_METRES_PER_PIXEL  # label grids only: the rules need some cell size
+    _, h, w = la.array.shape
+    grid = GridSpec(h, w, mpp, la.origin[0], la.origin[1])
+    if la.layout.kind == "partial":
+        return layers_from_labels(partial_to_labels(la.array, la.layout, palette), palette, grid,
+                                  agent_radius_m=agent_radius_m, source=str(la.path), check=check)
+    nav, wall, cat_of, names = _onehot_parts(la)
+    return layers_from_onehot(nav, wall, cat_of, names, grid, eroded_m=la.layout.navigable_eroded_m,
+                              agent_radius_m=agent_radius_m, source=str(la.path), check=check)
+
+
+# ---- reading any map file as a label grid ------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MapLabels:
+    """A map file as a label grid, with what the file says about itself."""
+
+    labels: np.ndarray
+    layout: str | None  # None: an image
+    metres_per_pixel: float | None  # None: the file and its layout state none
+    scale_source: str  # file | layout | none
+    origin: tuple[float, float]
+    renamed: dict[str, str]  # layout category -> palette category, where spelled differently
+    unmapped: dict[str, int]  # categories the palette lacks -> cells, drawn as obstacle
+    quality: dict | None = None  # top-down maps: the layer report
+
+    def to_dict(self) -> dict:
+        return {"layout": self.layout, "metres_per_pixel": self.metres_per_pixel, "scale_source": self.scale_source,
+                "origin": list(self.origin), "renamed_categories": self.renamed, "unmapped_categories": self.unmapped,
+                **({"map_quality": self.quality} if self.quality is not None else {})}
+
+
+def read_map_labels(path, palette, layout: str | Layout | None = None, snap: bool = False) -> MapLabels:
+    """Any map file -> label grid in `palette`: a label-map image, or a .npy/.npz array in any
+    layout (`layout`, else the one the file names or its channel count gives)."""
+    path = Path(path)
+    if path.suffix.lower() not in TENSOR_SUFFIXES:
+        return MapLabels(read_label_map(path, palette, snap=snap), None, None, "none", (0.0, 0.0), {}, {})
+    la = read_layout_array(path, palette, layout)
+    if la.layout.kind == "partial":
+        names = [name for _, name in la.layout.categories()]
+        _, renamed, missing = category_labels(names, palette)
+        unmapped = {name: int((la.array[ch] > 0.5).sum()) for ch, name in la.layout.categories() if name in missing}
+        labels = partial_to_labels(la.array, la.layout, palette)
+        return MapLabels(labels, la.layout.name, la.metres_per_pixel, la.scale_source, la.origin, renamed,
+                         {k: v for k, v in unmapped.items() if v})
+    layers = layers_from_array(la, palette, check=False)
+    labels, renamed, unmapped = layers.labels(palette)
+    return MapLabels(labels, la.layout.name, la.metres_per_pixel, la.scale_source, la.origin, renamed, unmapped,
+                     layers.quality)
+
+
+# ---- scenes ----------------------------------------------------------------------------------
+
+
+class TopdownScene(Scene):
+    """A Scene whose navigable area is the map's (every piece, no second erosion) rather than one
+    derived from its extruded geometry, whose episodes start in the largest piece, and which
+    carries the map's quality report."""
+
+    def __init__(self, *args, layers: TopdownLayers, **kwargs) -> None:
+        self.layer_navigable = layers.navigable
+        self.start_region = layers.start_region
+        self.quality = dict(layers.quality)
+        super().__init__(*args, **kwargs)
+
+    def _analyse(self) -> None:
+        super()._analyse()
+        self.navigable = self.layer_navigable
+
+    def sample_start(self, rng: np.random.Generator):
+        from plmd_cli.world.types import Pose
+
+        rows, cols = np.nonzero(self.start_region)
+        k = int(rng.integers(len(rows)))
+        x, y = self.grid.cell_to_world(rows[k], cols[k])
+        return Pose(float(x), float(y), float(rng.uniform(-math.pi, math.pi)), 0.0)
+
+    def summary(self) -> dict:
+        return {**super().summary(), "quality": self.quality}
+
+
+def scene_from_layers(layers: TopdownLayers, *, name: str = "topdown", agent_radius_m: float = AgentSpec().radius_m,
+                      seed: int = 0) -> TopdownScene:
+    """Extrude layers into a mesh: floor quads, wall and furniture columns, object columns."""
+    palette = load_palette(DEFAULT_PALETTE)
+    canon = [canonical_category(c, palette) for c in layers.names]
+    scene_cats = list(palette.categories) + [c for c in dict.fromkeys(canon) if c not in palette.categories]
+    grid = layers.grid
+    H, W = grid.shape
+    res = grid.metres_per_pixel
     inst_of = np.zeros((H, W), np.int32)
     instances: list[Instance] = []
-    for k in range(C - 1):
-        lab, n = ndimage.label(cat_of == k, structure=np.ones((3, 3)))
-        for j in range(1, n + 1):
-            m = lab == j
+    for k in range(len(layers.names)):
+        lab, n = ndimage.label(layers.cat_of == k, structure=np.ones((3, 3)))
+        for j, sl in enumerate(ndimage.find_objects(lab), start=1):
+            m = lab[sl] == j
             iid = len(instances) + 1
-            inst_of[m] = iid
-            rr, cc = np.nonzero(m)
-            x0, y0 = grid.origin_x + cc.min() * res, grid.origin_y + rr.min() * res
-            x1, y1 = grid.origin_x + (cc.max() + 1) * res, grid.origin_y + (rr.max() + 1) * res
-            top = TYPICAL_HEIGHT_M.get(canon[k], 0.8)
-            instances.append(Instance(iid, canon[k], ((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0, top), 0.0, 0.0, top, canon[k]))
+            inst_of[sl][m] = iid
+            (r0, r1), (c0, c1) = (sl[0].start, sl[0].stop), (sl[1].start, sl[1].stop)
+            x0, y0 = grid.origin_x + c0 * res, grid.origin_y + r0 * res
+            x1, y1 = grid.origin_x + c1 * res, grid.origin_y + r1 * res
+            top = object_height(layers.names[k])
+            instances.append(Instance(iid, canon[k], ((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0, top), 0.0, 0.0,
+                                      top, canon[k]))
     height = np.zeros((H, W))
-    height[wall] = WALL_HEIGHT_M
+    height[layers.obstacle] = FURNITURE_HEIGHT_M
+    height[layers.structure] = WALL_HEIGHT_M
     for ins in instances:
         height[inst_of == ins.id] = ins.height
-    solid = wall | (inst_of > 0)
+    solid = layers.obstacle | (inst_of > 0)
+    tris, inst, mat, yaw = _columns(grid, layers.floor & ~solid, solid, height, inst_of)
+    return TopdownScene(name, tris, inst, mat, yaw, make_textures(len(instances), seed), instances, scene_cats,
+                        grid=grid, agent_radius_m=agent_radius_m, source="topdown", layers=layers)
 
+
+def _columns(grid: GridSpec, floor: np.ndarray, solid: np.ndarray, height: np.ndarray, inst_of: np.ndarray):
+    """Triangles: a floor quad per floor cell, a top per solid cell, sides where the neighbour is lower."""
     mb = MeshBuilder()
+    res = grid.metres_per_pixel
     wall_mat = STRUCTURE_MATERIALS.index("wall")
     floor_mat = STRUCTURE_MATERIALS.index("floor_wood")
     n_struct = len(STRUCTURE_MATERIALS)
-    rr, cc = np.nonzero(floor | wall)
+    rr, cc = np.nonzero(floor | solid)
     x0 = grid.origin_x + cc * res
     y0 = grid.origin_y + rr * res
     x1, y1 = x0 + res, y0 + res
     z0 = np.zeros_like(x0)
 
     def quads(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz, inst, mat):
-        a = np.stack([ax, ay, az], -1)
-        b = np.stack([bx, by, bz], -1)
-        c = np.stack([cx, cy, cz], -1)
-        d = np.stack([dx, dy, dz], -1)
+        a, b = np.stack([ax, ay, az], -1), np.stack([bx, by, bz], -1)
+        c, d = np.stack([cx, cy, cz], -1), np.stack([dx, dy, dz], -1)
         tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
         mb.add_faces(tris, np.concatenate([inst, inst]), np.concatenate([mat, mat]))
 
-    # floor under every floor cell (z = 0, facing up)
     f = floor[rr, cc]
     quads(x0[f], y0[f], z0[f], x1[f], y0[f], z0[f], x1[f], y1[f], z0[f], x0[f], y1[f], z0[f],
           np.zeros(f.sum()), np.full(f.sum(), floor_mat))
-    # column tops
     s = solid[rr, cc]
     hz = height[rr, cc]
     ids = inst_of[rr, cc]
     mats = np.where(ids > 0, n_struct + ids - 1, wall_mat)
     quads(x0[s], y0[s], hz[s], x1[s], y0[s], hz[s], x1[s], y1[s], hz[s], x0[s], y1[s], hz[s], ids[s], mats[s])
-    # column sides wherever the neighbour is lower
     pad = np.pad(height, 1)
     for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         nb = pad[1 + rr + dr, 1 + cc + dc]
@@ -169,33 +435,96 @@ def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str]
         else:
             ax, ay, bx, by = x0[m], y1[m], x0[m], y0[m]
         quads(ax, ay, lo, bx, by, lo, bx, by, hi, ax, ay, hi, ids[m], mats[m])
-    tris, inst, mat, yaw = mb.arrays()
-    m = int(round(0.5 / res))
-    scene_grid = GridSpec(H + 2 * m, W + 2 * m, res, round(grid.origin_x - m * res, 6), round(grid.origin_y - m * res, 6))
-    return Scene(name, tris, inst, mat, yaw, make_textures(len(instances), seed), instances, scene_cats,
-                 grid=scene_grid, agent_radius_m=agent_radius_m, source="topdown")
+    return mb.arrays()
 
 
-def onehot_from_labels(labels: np.ndarray, palette) -> np.ndarray:
-    """plmd label grid -> (1 + n, H, W) one-hot in the top-down layout (free -> channel 0).
-    Obstacle cells stay in no channel, so the ones next to floor extrude into walls."""
-    out = np.zeros((1 + palette.n, *labels.shape), bool)
-    out[0] = labels == FREE
-    for k in range(palette.n):
-        out[1 + k] = labels == CATEGORY_BASE + k
-    return out
+def scene_from_topdown(onehot: np.ndarray, grid: GridSpec, categories: list[str], *, name: str = "topdown",
+                       agent_radius_m: float = AgentSpec().radius_m, seed: int = 0,
+                       navigable_eroded_m: float = 0.0) -> TopdownScene:
+    """A scene from a (1 + n, H, W) one-hot map: channel 0 navigable (eroded by
+    `navigable_eroded_m`, 0 = it is the floor), channels 1.. the `categories`."""
+    onehot = np.asarray(onehot) > 0.5
+    cat_of = np.full(onehot.shape[1:], -1, np.int16)
+    for k in range(1, onehot.shape[0]):
+        cat_of[onehot[k]] = k - 1
+    layers = layers_from_onehot(onehot[0], np.zeros(onehot.shape[1:], bool), cat_of, list(categories), grid,
+                                eroded_m=navigable_eroded_m, agent_radius_m=agent_radius_m, source=name)
+    return scene_from_layers(layers, name=name, agent_radius_m=agent_radius_m, seed=seed)
 
 
-def scene_from_topdown_file(path, *, agent_radius_m: float = AgentSpec().radius_m, palette: str | None = None) -> Scene:
-    """A .npy/.npz one-hot map, or a visual label-map .png in `palette` (default plmd; origin (0, 0), 5 cm)."""
+def scene_from_topdown_file(path, *, agent_radius_m: float = AgentSpec().radius_m, palette: str | None = None,
+                            layout: str | Layout | None = None, metres_per_pixel: float | None = None) -> TopdownScene:
+    """A scene from a .npy/.npz map in any layout, or a visual label-map image in `palette`
+    (default plmd; origin (0, 0), cells of `metres_per_pixel`, default 5 cm)."""
     path = Path(path)
-    if path.suffix.lower() == ".png":
-        pal = load_palette(palette or DEFAULT_PALETTE)
+    pal = load_palette(palette or DEFAULT_PALETTE)
+    if path.suffix.lower() in TENSOR_SUFFIXES:
+        layers = layers_from_array(read_layout_array(path, pal, layout), pal, metres_per_pixel=metres_per_pixel,
+                                   agent_radius_m=agent_radius_m)
+    else:
         labels = read_label_map(path, pal)
-        onehot = onehot_from_labels(labels, pal)
-        if not onehot[0].any():
+        if not (labels == FREE).any():
             raise PlmdError(f"{path} has no free cells in palette {pal.name!r}; draw it with that palette or pass the right one.")
-        grid = GridSpec(labels.shape[0], labels.shape[1], 0.05, 0.0, 0.0)
-        return scene_from_topdown(onehot, grid, list(pal.categories), name=path.stem, agent_radius_m=agent_radius_m)
-    onehot, grid, cats = read_topdown_file(path)
-    return scene_from_topdown(onehot, grid, cats, name=path.stem, agent_radius_m=agent_radius_m)
+        grid = GridSpec(labels.shape[0], labels.shape[1], metres_per_pixel or IMAGE_METRES_PER_PIXEL, 0.0, 0.0)
+        layers = layers_from_labels(labels, pal, grid, agent_radius_m=agent_radius_m, source=str(path))
+    return scene_from_layers(layers, name=path.stem, agent_radius_m=agent_radius_m)
+
+
+# ---- export ----------------------------------------------------------------------------------
+
+
+def export_layout(scene: Scene, layout: str | Layout, *, speckle: float = 0.05, seed: int = 0,
+                  palette=None) -> tuple[np.ndarray, dict]:
+    """A scene's true map as a (C, H, W) uint8 array in `layout`, on scene.grid, as that stack
+    would have written it: a top-down layout's navigable layer is the floor eroded by the
+    layout's radius (every piece) with a share `speckle` of its cells dropped at random, as
+    sampling a navmesh leaves them. Returns the array and {"unexported": {category: cells}}
+    (categories no channel takes, drawn in the wall channels if the layout has any)."""
+    pal = load_palette(palette or DEFAULT_PALETTE)
+    lay = get_layout(layout, pal)
+    if not 0.0 <= speckle < 0.5:
+        raise PlmdError(f"--speckle must lie in [0, 0.5) (got {speckle}); SemExp-like maps have a few per cent.")
+    labels = scene.topdown_labels(pal)
+    res = scene.grid.metres_per_pixel
+    obstacle = labels == OBSTACLE
+    out = np.zeros((lay.n_channels, *labels.shape), np.uint8)
+    taken = np.zeros(labels.shape, bool)
+    for ch, name in lay.categories():
+        k = pal.find_category(name)
+        if k is not None:
+            out[ch] = labels == CATEGORY_BASE + k
+            taken |= out[ch] > 0
+    left = (labels >= CATEGORY_BASE) & ~taken
+    unexported = {pal.categories[int(v) - CATEGORY_BASE]: int(c) for v, c in zip(*np.unique(labels[left], return_counts=True))}
+    for ch, role in enumerate(lay.channels):
+        if role in (WALL, OBSTACLE_ROLE):
+            out[ch] = obstacle | left
+            if lay.kind == "partial":
+                out[ch] |= taken  # a mapper's occupancy includes the objects (labelmap.convert)
+        elif role == EXPLORED:
+            out[ch] = labels != UNKNOWN
+        elif role == NAVIGABLE:
+            free = scene.floor & ~obstacle & (labels < CATEGORY_BASE)
+            if lay.navigable_eroded_m > 0:
+                clearance = ndimage.distance_transform_edt(~scene.obstacle) * res
+                free = scene.floor & (clearance >= lay.navigable_eroded_m + res / 2)
+            drop = np.random.default_rng(seed).random(free.shape) < speckle
+            out[ch] = free & ~drop
+        elif role in (AGENT, PAST, IGNORE):
+            pass
+    return out, {"unexported": unexported, "layout": lay.name}
+
+
+def write_layout_file(path, array: np.ndarray, layout: Layout, grid: GridSpec) -> Path:
+    """.npy: the bare array (its layout comes from its channel count, 5 cm from the layout);
+    .npz: the array under `map` with metres_per_pixel, origin and the layout (name or JSON)."""
+    import json
+
+    from plmd_cli.labelmap.io import write_map_tensor
+
+    path = Path(path)
+    name = layout.name if layout.source in ("registry",) or layout.name == "tensor" else json.dumps(layout.to_dict())
+    if path.suffix.lower() == ".npz":
+        return write_map_tensor(path, array, metres_per_pixel=grid.metres_per_pixel,
+                                origin=(grid.origin_x, grid.origin_y), layout=name)
+    return write_map_tensor(path, array)

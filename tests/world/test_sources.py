@@ -10,13 +10,18 @@ from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, load_palette
 from plmd_cli.world import EmbeddedSimulator, load_scene, render
 from plmd_cli.world.types import Pose, SensorSpec
 
-from .worlds import box_room_map
+from plmd_cli.world.topdown import _pad_cells
+
+from .worlds import CATS, box_room_map
 
 
 def _write_topdown(tmp_path, **kw):
+    """The box room as an .npz whose JSON layout says channel 0 is the floor itself (not eroded)."""
     onehot, grid = box_room_map(chair_at=(3.0, 2.0), **kw)
     path = tmp_path / "room.npz"
-    np.savez(path, map=onehot.astype(np.uint8), origin=np.array([grid.origin_x, grid.origin_y]), resolution=0.05)
+    layout = json.dumps({"name": "box", "metres_per_pixel": 0.05, "channels": ["navigable", *CATS]})
+    np.savez(path, map=onehot.astype(np.uint8), origin=np.array([grid.origin_x, grid.origin_y]), resolution=0.05,
+             layout=np.asarray(layout))
     return path
 
 
@@ -30,8 +35,9 @@ def test_topdown_map_scene_loads_renders_and_round_trips_labels(tmp_path):
     assert labels[r, c] == CATEGORY_BASE + pal.category_index("chair")
     r, c = s.grid.world_to_cell(1.0, 1.0)
     assert labels[r, c] == FREE
-    r, c = s.grid.world_to_cell(4.1, 2.0)
-    assert labels[r, c] == OBSTACLE  # extruded wall
+    r, c = s.grid.world_to_cell(4.05, 2.0)
+    assert labels[r, c] == OBSTACLE  # the wall band around the footprint
+    assert s.quality["pieces"] == 1 and s.quality["eroded_m"] == 0.0
     assert chair[0].view_points
     # the chair is in front of an agent at (1, 2) looking along +x
     sim = EmbeddedSimulator()
@@ -45,8 +51,8 @@ def test_bare_npy_topdown_map(tmp_path):
     onehot, _ = box_room_map()
     path = tmp_path / "m.npy"
     np.save(path, onehot)
-    s = load_scene(path)
-    assert s.grid.origin_x == pytest.approx(-0.5) and s.navigable.any()
+    s = load_scene(path)  # 16 channels: semexp16, origin (0, 0), 5 cm, padded for walls
+    assert s.grid.origin_x == pytest.approx(-0.05 * _pad_cells(0.05)) and s.navigable.any()
 
 
 def _room_meshes():
@@ -107,7 +113,7 @@ def test_ply_mesh_scene_with_face_labels_and_y_up(tmp_path):
     "name, content, needle",
     [
         ("bad.npy", b"not numpy", "not a readable"),
-        ("flat.npy", None, "shape"),
+        ("flat.npy", None, "2-D"),
         ("bad.json", b"{\"format\": \"x\"}", "format"),
         ("bad.glb", b"garbage", "category table"),
         ("scene.fbx", b"x", "unknown type"),
@@ -152,8 +158,8 @@ def test_label_map_png_round_trips_through_a_scene(tmp_path):
     write_label_map(png, labels, pal)
     s = load_scene(png)
     back = s.topdown_labels(pal)
-    # same grid spacing; origin (0, 0) + a 0.5 m margin => shift by the margin
-    m = int(round(0.5 / 0.05))
+    # same grid spacing; origin (0, 0) + the wall margin => shift by the margin
+    m = _pad_cells(0.05)
     inner = back[m : m + labels.shape[0], m : m + labels.shape[1]]
     cats = labels >= CATEGORY_BASE
     assert (inner[cats] == labels[cats]).mean() > 0.98

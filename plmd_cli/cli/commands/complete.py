@@ -1,4 +1,8 @@
-"""`plmd complete`: complete a partial visual label map (or a folder of them) with a checkpoint."""
+"""`plmd complete`: complete a partial visual label map (or a folder of them) with a checkpoint.
+
+Inputs: label-map images or .npy/.npz arrays in any layout (SemExp / PONI one-hot maps, plmd's
+tensor, a JSON layout; plmd_cli.labelmap.layouts), decoded into the checkpoint's palette by
+category name; categories it lacks become obstacle and are reported."""
 
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ def register(app: typer.Typer) -> None:
         crop: Annotated[str, typer.Option(help="auto | content (square around the observed cells + margin) | none (whole map).")] = "auto",
         margin: Annotated[float, typer.Option(help="Content-crop margin, as a fraction of the observed extent per side.")] = 0.25,
         snap: Annotated[bool, typer.Option("--snap", help="Map off-palette input colours to the nearest palette colour.")] = False,
+        layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of .npy/.npz inputs: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
     ) -> None:
@@ -37,8 +42,9 @@ def register(app: typer.Typer) -> None:
 
         checkpoint = checkpoint or default_checkpoint_dir()
         from plmd_cli.diffusion.complete import Completer
-        from plmd_cli.labelmap import labels_to_tensor, read_label_map, write_label_map, write_map_tensor
+        from plmd_cli.labelmap import labels_to_tensor, write_label_map, write_map_tensor
         from plmd_cli.labelmap.io import TENSOR_SUFFIXES
+        from plmd_cli.world.topdown import read_map_labels
 
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
@@ -63,7 +69,12 @@ def register(app: typer.Typer) -> None:
             if vector is not None and vector.suffix.lower() != ".npz":
                 raise PlmdError(f"--vector {vector} must be a .npz file.")
             inputs, outputs, vectors = [src], [out], [vector]
-        maps = [read_label_map(p, pal, snap=snap) for p in inputs]
+        read = [read_map_labels(p, pal, layout=layout, snap=snap) for p in inputs]
+        maps = [m.labels for m in read]
+        unmapped: dict[str, int] = {}
+        for m in read:
+            for k, v in m.unmapped.items():
+                unmapped[k] = unmapped.get(k, 0) + v
 
         t0 = time.perf_counter()
         with progress("completing", len(maps), disable=len(maps) == 1) as advance:
@@ -88,5 +99,8 @@ def register(app: typer.Typer) -> None:
                               f"-> known {it['completed_fraction']:.0%}")
             console.print(f"completed {len(items)} map(s) in {seconds:.2f} s "
                           f"({seconds / len(items):.2f} s each, {result['steps']} steps, {sampler})")
+            if unmapped:
+                console.print(f"[yellow]categories palette '{pal.name}' lacks were completed as obstacles:[/] "
+                              + ", ".join(f"{k} ({v} cells)" for k, v in unmapped.items()))
 
         emit(result, json_output, human)

@@ -1,4 +1,7 @@
-"""`plmd localize PRED.png --goal bed`: rank goal clusters in a (predicted) label map."""
+"""`plmd localize PRED.png --goal bed`: rank goal clusters in a (predicted) label map.
+
+The map may be an image or a .npy/.npz array in any layout (plmd_cli.labelmap.layouts); an array
+that states its cell size (and origin) gets world x/y on its candidates without --metres-per-pixel."""
 
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from plmd_cli.cli.output import JsonOpt, console, emit
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.grid import GridSpec
 from plmd_cli.core.io import atomic_save_png
-from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette, read_label_map
+from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
 
 
 def parse_point(text: str, option: str = "--from") -> tuple[float, float]:
@@ -34,7 +37,8 @@ def register(app: typer.Typer) -> None:
             typer.Option(
                 "--from",
                 help="Reference point X,Y (start or agent): pixel column,row of the image, or metres "
-                "when --metres-per-pixel is given (origin at the image's top-left corner).",
+                "when the scale is known (--metres-per-pixel, or a map array that states it; origin at "
+                "the image's top-left corner, or the array's stated origin).",
             ),
         ] = None,
         weights: Annotated[str, typer.Option("--weights", help="Score weights DENSITY,SIZE,DISTANCE.")] = "0.5,0.4,0.1",
@@ -44,6 +48,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         overlay: Annotated[Optional[Path], typer.Option("--overlay", help="Write a PNG with the clusters and the chosen goal.")] = None,
         snap: Annotated[bool, typer.Option("--snap", help="Map off-palette colours to the nearest palette colour.")] = False,
+        layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of a .npy/.npz map: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
         json_output: JsonOpt = False,
     ) -> None:
         """Cluster the goal's pixels (HDBSCAN) and rank clusters by density, size and distance."""
@@ -56,15 +61,20 @@ def register(app: typer.Typer) -> None:
             raise PlmdError(f"{pred} does not exist; pass the path of a label map PNG or map tensor.")
         if metres_per_pixel is not None and not metres_per_pixel > 0:
             raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
-        labels = read_label_map(pred, pal, snap=snap)
+        from plmd_cli.world.topdown import read_map_labels
+
+        m = read_map_labels(pred, pal, layout=layout, snap=snap)
+        labels = m.labels
         h, wd = labels.shape
-        grid = GridSpec(height=h, width=wd, metres_per_pixel=metres_per_pixel) if metres_per_pixel else None
+        scale = metres_per_pixel or m.metres_per_pixel
+        origin = m.origin if metres_per_pixel is None else (0.0, 0.0)
+        grid = GridSpec(h, wd, scale, origin[0], origin[1]) if scale else None
 
         reference_rc = None
         if from_ is not None:
             x, y = parse_point(from_)
             if grid is not None:
-                reference_rc = (y / grid.metres_per_pixel, x / grid.metres_per_pixel)
+                reference_rc = ((y - grid.origin_y) / grid.metres_per_pixel, (x - grid.origin_x) / grid.metres_per_pixel)
             else:
                 reference_rc = (y, x)
             if not (0 <= reference_rc[0] < h and 0 <= reference_rc[1] < wd):
@@ -84,6 +94,8 @@ def register(app: typer.Typer) -> None:
             "height": h,
             "width": wd,
             "goal_pixels": result.goal_pixels,
+            "layout": m.layout,
+            "metres_per_pixel": scale,
             "reference_rc": list(reference_rc) if reference_rc is not None else None,
             "weights": {"density": w.density, "size": w.size, "distance": w.distance},
             "found": bool(result.candidates),

@@ -1,4 +1,9 @@
-"""`plmd maps convert|info`: move label maps between tensors, PNGs and palettes."""
+"""`plmd maps convert|info|layouts`: move label maps between arrays, PNGs, layouts and palettes.
+
+Inputs are label-map images or .npy/.npz arrays in any layout (plmd_cli.labelmap.layouts:
+SemExp / PONI one-hot maps, plmd's tensor, a JSON layout), detected from the channel count
+unless --layout names it; categories map to the palette by name and alias, and the ones the
+palette lacks become obstacle (reported). A .npz output keeps the cell size the input states."""
 
 from __future__ import annotations
 
@@ -16,9 +21,10 @@ from plmd_cli.labelmap import (
     FREE,
     OBSTACLE,
     UNKNOWN,
+    get_layout,
     labels_to_tensor,
+    list_layouts,
     load_palette,
-    read_label_map,
     remap_labels,
     write_label_map,
     write_map_tensor,
@@ -29,6 +35,17 @@ IMAGE_SUFFIXES = (".png",)
 
 PaletteOpt = Annotated[str, typer.Option("--palette", "-p", help="Palette of the input (name or JSON file).")]
 SnapOpt = Annotated[bool, typer.Option("--snap", help="Map colours outside the tolerance to the nearest palette colour.")]
+LayoutOpt = Annotated[Optional[str], typer.Option(
+    "--layout", help="Layout of a .npy/.npz input: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")]
+
+
+def report_categories(renamed: dict[str, str], unmapped: dict[str, int]) -> None:
+    """Tell the user which categories were renamed into the palette and which became obstacle."""
+    if renamed:
+        console.print("categories renamed into the palette: " + ", ".join(f"{a} -> {b}" for a, b in renamed.items()))
+    if unmapped:
+        console.print("[yellow]categories the palette lacks became obstacles:[/] "
+                      + ", ".join(f"{k} ({v} cells)" for k, v in unmapped.items()))
 
 
 def label_counts(labels: np.ndarray, palette) -> dict:
@@ -58,31 +75,38 @@ def register(app: typer.Typer) -> None:
         palette: PaletteOpt = DEFAULT_PALETTE,
         to_palette: Annotated[Optional[str], typer.Option("--to-palette", help="Re-express the map in this palette.")] = None,
         snap: SnapOpt = False,
+        layout: LayoutOpt = None,
         json_output: JsonOpt = False,
     ) -> None:
-        """Convert between map tensors and visual label maps, and between palettes."""
+        """Convert between map arrays (any layout) and visual label maps, and between palettes."""
+        from plmd_cli.world.topdown import read_map_labels
+
         src_pal = load_palette(palette)
         dst_pal = load_palette(to_palette) if to_palette else src_pal
         suffix = dst.suffix.lower()
         if suffix not in IMAGE_SUFFIXES + TENSOR_SUFFIXES:
             raise PlmdError(f"{dst}: write label maps as .png, or map tensors as .npy/.npz.")
-        labels = read_label_map(src, src_pal, snap=snap)
-        dropped: dict[str, int] = {}
+        m = read_map_labels(src, src_pal, layout=layout, snap=snap)
+        labels = m.labels
+        dropped: dict[str, int] = dict(m.unmapped)
         if dst_pal.sha256 != src_pal.sha256:
-            labels, dropped = remap_labels(labels, src_pal, dst_pal)
+            labels, more = remap_labels(labels, src_pal, dst_pal)
+            for k, v in more.items():
+                dropped[k] = dropped.get(k, 0) + v
         if suffix in TENSOR_SUFFIXES:
-            write_map_tensor(dst, labels_to_tensor(labels, dst_pal.n))
+            write_map_tensor(dst, labels_to_tensor(labels, dst_pal.n), metres_per_pixel=m.metres_per_pixel,
+                             origin=m.origin if m.layout is not None else None)
         else:
             write_label_map(dst, labels, dst_pal)
         result = {"input": str(src), "output": str(dst), "palette": src_pal.name, "to_palette": dst_pal.name,
-                  "unmapped_categories": dropped, **label_counts(labels, dst_pal)}
+                  **m.to_dict(), "unmapped_categories": dropped, **label_counts(labels, dst_pal)}
 
         def human() -> None:
+            scale = f", {m.metres_per_pixel} m per pixel" if m.metres_per_pixel else ""
             console.print(f"wrote {dst} ({labels.shape[1]}x{labels.shape[0]}, palette {dst_pal.name}, "
-                          f"{result['observed_fraction']:.0%} observed)")
-            if dropped:
-                console.print(f"[yellow]categories missing from '{dst_pal.name}' became obstacles:[/] "
-                              + ", ".join(f"{k} ({v} cells)" for k, v in dropped.items()))
+                          f"{result['observed_fraction']:.0%} observed"
+                          + (f", from layout {m.layout}" if m.layout else "") + f"{scale})")
+            report_categories(m.renamed, dropped)
 
         emit(result, json_output, human)
 
@@ -91,16 +115,47 @@ def register(app: typer.Typer) -> None:
         src: Annotated[Path, typer.Argument(help="Visual label map or map tensor.")],
         palette: PaletteOpt = DEFAULT_PALETTE,
         snap: SnapOpt = False,
+        layout: LayoutOpt = None,
         json_output: JsonOpt = False,
     ) -> None:
-        """Size, observed fraction and cells per category of a label map."""
+        """Size, observed fraction, cells per category, layout and scale of a label map or map array."""
+        from plmd_cli.world.topdown import read_map_labels
+
         pal = load_palette(palette)
-        result = {"input": str(src), "palette": pal.name, **label_counts(read_label_map(src, pal, snap=snap), pal)}
+        m = read_map_labels(src, pal, layout=layout, snap=snap)
+        result = {"input": str(src), "palette": pal.name, **m.to_dict(), **label_counts(m.labels, pal)}
 
         def human() -> None:
             console.print(f"{src}: {result['width']}x{result['height']}, {result['observed_fraction']:.1%} observed, "
                           f"free {result['free']}, obstacle {result['obstacle']} cells")
+            if m.layout:
+                scale = f"{m.metres_per_pixel} m per pixel ({m.scale_source})" if m.metres_per_pixel else "no stated scale"
+                console.print(f"  layout {m.layout}, {scale}")
+            if m.quality:
+                q = m.quality
+                console.print(f"  navigable {q['navigable_m2']} m2 of a {q['footprint_m2']} m2 footprint "
+                              f"({q['navigable_share']:.0%}) in {q['pieces']} piece(s)")
             for name, c in result["categories"].items():
                 console.print(f"  {name}: {c} cells")
+            report_categories(m.renamed, m.unmapped)
+
+        emit(result, json_output, human)
+
+    @group.command("layouts")
+    def layouts_cmd(
+        palette: PaletteOpt = DEFAULT_PALETTE,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """The registered map-array layouts: channels, cell size, whether the navigable layer is eroded."""
+        pal = load_palette(palette)
+        rows = [get_layout(name, pal).to_dict() for name in list_layouts()]
+        result = {"palette": pal.name, "layouts": rows}
+
+        def human() -> None:
+            for r in rows:
+                scale = f"{r['metres_per_pixel']} m" if r["metres_per_pixel"] else "no stated cell size"
+                eroded = f", navigable eroded by {r['navigable_eroded_m']} m" if r["navigable_eroded_m"] else ""
+                console.print(f"[bold]{r['name']}[/] ({len(r['channels'])} channels, {scale}{eroded}): {r['description']}")
+                console.print("  " + ", ".join(r["channels"]))
 
         emit(result, json_output, human)

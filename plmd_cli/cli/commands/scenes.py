@@ -1,4 +1,5 @@
-"""`plmd scenes generate|show`: procedural houses and their true top-down label maps."""
+"""`plmd scenes generate|show|export`: procedural houses, their true top-down label maps, and
+their maps in another stack's array layout (SemExp / PONI one-hot, plmd's tensor, JSON)."""
 
 from __future__ import annotations
 
@@ -67,9 +68,12 @@ def register(app: typer.Typer) -> None:
         palette: Annotated[str, typer.Option("--palette", "-p", help="Palette name or JSON file.")] = "plmd",
         rooms: Annotated[bool, typer.Option("--rooms", help="Write room names on the map (implies --scale 3 unless given).")] = False,
         scale: Annotated[int, typer.Option("--scale", help="Pixels per 5 cm cell (0 = auto: 1, or 3 with --rooms).", min=0, max=8)] = 0,
+        layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of a .npy/.npz map: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
+        metres_per_pixel: Annotated[Optional[float], typer.Option("--metres-per-pixel", help="Cell size of a top-down map that states none (a .png: 0.05).")] = None,
         json_output: JsonOpt = False,
     ) -> None:
-        """Draw the scene's true top-down label map (row 0 = smallest y, as all plmd label maps)."""
+        """Draw the scene's true top-down label map (row 0 = smallest y, as all plmd label maps);
+        for a top-down map, also its quality report (navigable area, footprint, pieces)."""
         from plmd_cli.core.io import atomic_save_png
         from plmd_cli.labelmap import labels_to_rgb, load_palette
         from plmd_cli.world.sources import load_scene
@@ -77,7 +81,7 @@ def register(app: typer.Typer) -> None:
         if out.suffix.lower() != ".png":
             raise PlmdError(f"--out {out} must end in .png.")
         pal = load_palette(palette)
-        sc = load_scene(scene)
+        sc = load_scene(scene, layout=layout, metres_per_pixel=metres_per_pixel)
         labels = sc.topdown_labels(pal)
         k = scale or (3 if rooms else 1)
         img = labels_to_rgb(labels, pal)
@@ -87,9 +91,57 @@ def register(app: typer.Typer) -> None:
             img = _draw_room_names(img, sc, k)
         atomic_save_png(out, np.ascontiguousarray(img))
         result = {"scene": str(scene), "out": str(out), "palette": pal.name, **sc.summary()}
-        emit(result, json_output, lambda: console.print(
-            f"{out}: {sc.name}, {labels.shape[1]}x{labels.shape[0]} cells, {len(sc.instances)} objects, "
-            f"{result['navigable_m2']} m2 navigable"))
+
+        def human() -> None:
+            console.print(f"{out}: {sc.name}, {labels.shape[1]}x{labels.shape[0]} cells, {len(sc.instances)} objects, "
+                          f"{result['navigable_m2']} m2 navigable")
+            q = result.get("quality")
+            if q:
+                console.print(f"  map quality: {q['navigable_m2']} m2 navigable of a {q['footprint_m2']} m2 footprint "
+                              f"({q['navigable_share']:.0%}), {q['pieces']} piece(s) {q['piece_m2']} m2, episodes start in "
+                              f"the largest; speckle closed {q.get('speckle_filled_m2', 0)} m2")
+
+        emit(result, json_output, human)
+
+    @group.command("export")
+    def export_cmd(
+        scene: Annotated[Path, typer.Argument(help="Scene: house .json (or any scene plmd loads).")],
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output .npy (bare array) or .npz (array + cell size, origin, layout).")],
+        layout: Annotated[str, typer.Option("--layout", help="semexp16, poni17, poni23, tensor or a JSON layout file.")] = "semexp16",
+        speckle: Annotated[float, typer.Option("--speckle", help="Share of navigable cells dropped at random, as a sampled navmesh leaves them.")] = 0.05,
+        palette: Annotated[str, typer.Option("--palette", "-p", help="Palette whose categories the layout's names are matched against (and of `tensor`).")] = "plmd",
+        seed: SeedOpt = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Write a scene's true map in another stack's array layout: for semexp16 / poni the
+        navigable layer is the floor eroded by the agent radius, speckled as SemExp's is."""
+        from plmd_cli.labelmap import get_layout, load_palette
+        from plmd_cli.world.sources import load_scene
+        from plmd_cli.world.topdown import export_layout, write_layout_file
+
+        if out.suffix.lower() not in (".npy", ".npz"):
+            raise PlmdError(f"--out {out} must end in .npy or .npz.")
+        pal = load_palette(palette)
+        lay = get_layout(layout, pal)
+        sc = load_scene(scene)
+        array, info = export_layout(sc, lay, speckle=speckle, seed=seed, palette=pal)
+        write_layout_file(out, array, lay, sc.grid)
+        res = sc.grid.metres_per_pixel
+        nav = [i for i, r in enumerate(lay.channels) if r == "navigable"]
+        result = {"scene": str(scene), "out": str(out), "layout": lay.name, "channels": list(lay.channels),
+                  "shape": list(array.shape), "metres_per_pixel": res, "origin": [sc.grid.origin_x, sc.grid.origin_y],
+                  "speckle": speckle, "seed": seed, "unexported_categories": info["unexported"],
+                  "navigable_m2": round(float(array[nav[0]].sum()) * res * res, 2) if nav else None}
+
+        def human() -> None:
+            console.print(f"wrote {out}: {sc.name} in layout {lay.name}, {array.shape[0]} x {array.shape[1]} x "
+                          f"{array.shape[2]}, {res} m per cell"
+                          + (f", {result['navigable_m2']} m2 navigable after speckle" if nav else ""))
+            if info["unexported"]:
+                console.print(f"[yellow]categories layout '{lay.name}' has no channel for (drawn as obstacle):[/] "
+                              + ", ".join(f"{k} ({v} cells)" for k, v in info["unexported"].items()))
+
+        emit(result, json_output, human)
 
 
 def _draw_room_names(img: np.ndarray, scene, k: int) -> np.ndarray:
