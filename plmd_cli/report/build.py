@@ -98,7 +98,11 @@ def build_report(name: str, cfg: ReportConfig, cwd: str | Path | None = None) ->
         report.warnings += t.warnings
         marks = sorted({m for _, _, c in t.cells() for m in c.marks})
         t.notes += [f"{m} {MARK_NOTES.get(m, m)}." for m in marks]
-        if any(c.partial for _, _, c in t.cells()):
-            t.notes.append("n=...*: from an unfinished run (fewer episodes than it was started with).")
+        partial = sorted({c.source.rel for _, _, c in t.cells() if c.partial and c.source})
+        if partial:
+            runs = {r.rel: r for r in records.nav}
+            done = [f"{rel} {sum(len(runs[x].episodes) for x in rel.split('+') if x in runs)} of "
+                    f"{max((runs[x].num_episodes or 0) for x in rel.split('+') if x in runs)}" for rel in partial]
+            t.notes.append(f"n=...*: from an unfinished run ({', '.join(done)} episodes); --plan finishes it.")
     report.notes += list(dict.fromkeys(ctx.choice_notes))
     return report

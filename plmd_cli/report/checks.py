@@ -57,7 +57,11 @@ def provenance_warnings(table: Table, default_model: str | None = None, default_
             out.append(f"{table.name}: cells of model {model} come from {len(groups)} checkpoint(s): {_describe(groups)}"
                        + (f" (the default checkpoint is {_short(default_sha)})." if pinned else "."))
     timed = [(n, s) for n, c, s in items if c.kind == "seconds"]
-    groups = _split(timed, lambda s: f"{s.machine or 'unrecorded machine'} / {s.device or 'unrecorded device'}")
+    groups = _split(timed, lambda s: s.machine)
     if len(groups) > 1:
-        out.append(f"{table.name}: times were measured on {len(groups)} machine/device pairs: {_describe(groups)}.")
+        out.append(f"{table.name}: times were measured on {len(groups)} machines: {_describe(groups)}.")
+    # A run without PLMD records no device (it ran no model): only recorded devices are compared.
+    groups = _split([(n, s) for n, s in timed if s.device], lambda s: s.device)
+    if len(groups) > 1:
+        out.append(f"{table.name}: PLMD times come from {len(groups)} devices: {_describe(groups)}.")
     return out

@@ -15,7 +15,6 @@ gets the same number of updates.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shlex
@@ -219,16 +218,16 @@ class Planner:
 
     def _navigate(self, need: NavNeed, fills: tuple) -> Job:
         spec = need.spec
-        if need.resume:
-            run = next((r for r in self.report.records.nav if r.rel == need.resume), None)
-            argv = self._recorded_command(need.resume)
-            if argv:
-                return self._nav_job(argv, f"finishes {self.runs}/{need.resume}" + (
-                    f" ({len(run.episodes)} of {run.num_episodes} episodes done)" if run else ""))
+        if need.resume:  # finish the unfinished run(s) exactly as they were started
+            jobs = [self._nav_job(list(cmd), need.resume_note) for cmd in need.resume]
+            for job in jobs[:-1]:
+                self._add(job, fills)
+            return jobs[-1]
         name = f"nav-{spec.task}-{spec.strategy}"
         argv = ["plmd", "navigate", "--task", spec.task, "--strategy", spec.strategy]
         if need.episodes_file:
             argv += ["--episodes", need.episodes_file]
+            argv += ["--num-episodes", str(need.episodes_count)] if need.episodes_count else []
             if len(self.ctx.scene_sets(spec.task)) > 1:  # one folder per scene set only where there are several
                 name += f"-{_slug(str(need.scene_set))}"
         else:
@@ -259,16 +258,6 @@ class Planner:
                 name += "-w" + "-".join(f"{round(100 * w)}" for w in weights_key(a.weights))
         argv += ["--seed", str(self.cfg.seed), "--out", f"{self.runs}/{name}"]
         return self._nav_job(argv, "")
-
-    def _recorded_command(self, rel: str) -> list[str] | None:
-        """The command an unfinished run recorded: rerunning it resumes that run exactly."""
-        try:
-            cmd = json.loads((Path(self.runs) / rel / "run.json").read_text()).get("command")
-        except (OSError, ValueError):
-            return None
-        if isinstance(cmd, list) and cmd and all(isinstance(c, str) for c in cmd) and cmd[0] == "plmd":
-            return cmd
-        return None
 
     def _nav_job(self, argv: list[str], note: str) -> Job:
         job = Job("navigate", argv, note=note)

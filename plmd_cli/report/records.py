@@ -80,6 +80,8 @@ class NavRun:
     machine: str | None
     device: str | None
     duplicates: int = 0  # episode lines repeated (e.g. two workers finished the same episode)
+    shard: tuple[int, int] | None = None  # (i, n) of `plmd navigate --shard i/n`
+    command: tuple[str, ...] | None = None  # the recorded command as `plmd navigate ...`
 
 
 @dataclass(frozen=True)
@@ -169,6 +171,14 @@ def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None,
 # ---- navigation ----------------------------------------------------------------------------------
 
 
+def plmd_command(argv, name: str) -> tuple[str, ...] | None:
+    """A recorded sys.argv (`/path/.venv/bin/plmd navigate ...`, `.../plmd_cli/__main__.py navigate
+    ...`) as the command a user types: ('plmd', 'navigate', ...); None if it is not one."""
+    if not isinstance(argv, list) or not all(isinstance(a, str) for a in argv) or name not in argv:
+        return None
+    return ("plmd", *argv[argv.index(name):])
+
+
 def _episode(line: dict, where: str) -> dict:
     if not isinstance(line, dict):
         raise BadRecord(f"{where} is not a JSON object")
@@ -237,9 +247,11 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
                         weights, samples)
     episodes, dups = read_episodes(folder / "episodes.jsonl")
     n = doc.get("num_episodes")
+    sh = doc.get("shard")
+    shard = (int(sh[0]), int(sh[1])) if isinstance(sh, list) and len(sh) == 2 and all(isinstance(x, int) for x in sh) else None
     return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
                   n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),
-                  dups)
+                  dups, shard, plmd_command(doc.get("command"), "navigate"))
 
 
 # ---- evaluation ----------------------------------------------------------------------------------
@@ -338,8 +350,6 @@ def load_records(runs: str | os.PathLike, cwd: str | os.PathLike | None = None) 
         if found or {"manifest.jsonl", "collect_config.json"} & files:  # a record, checkpoint or dataset: nothing inside to read
             dirnames[:] = []
     for run in recs.nav:
-        if run.num_episodes and len(run.episodes) < run.num_episodes:
-            recs.notes.append(f"{root / run.rel} is unfinished: {len(run.episodes)} of {run.num_episodes} episodes.")
         if run.duplicates:
             recs.notes.append(f"{root / run.rel / 'episodes.jsonl'} repeats {run.duplicates} episode(s); the first record of each counts.")
     return recs

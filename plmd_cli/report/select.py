@@ -14,6 +14,14 @@ from plmd_cli.report.records import EvalRun, ModelId, NavRun, Records
 from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, AssistSpec, EvalNeed, ModelSpec, NavNeed, NavSpec, weights_key
 
 
+def default_scene_set() -> str:
+    """The scene-set id navigate records for its default held-out houses."""
+    from plmd_cli.nav.config import HELD_OUT_HOUSES  # lazily: nav's config pulls the mapper in
+    from plmd_cli.nav.scenes import scene_set_id
+
+    return scene_set_id(house_seeds=HELD_OUT_HOUSES)
+
+
 def model_label(m: ModelId | None) -> str | None:
     if m is None or m.variant is None:
         return None
@@ -33,16 +41,48 @@ def assist_matches(a, spec: AssistSpec | None) -> bool:
             and weights_key(a.weights or DEFAULT_WEIGHTS) == weights_key(spec.weights))
 
 
+def _with_shard(cmd: tuple[str, ...], i: int, n: int) -> tuple[str, ...]:
+    out = list(cmd)
+    if "--shard" in out and out.index("--shard") + 1 < len(out):
+        out[out.index("--shard") + 1] = f"{i}/{n}"
+    else:
+        out += ["--shard", f"{i}/{n}"]
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class NavResult:
     runs: tuple[NavRun, ...]
     episodes: tuple[dict, ...]
-    expected: int | None
     others: int  # matching runs left out
+
+    def missing_shards(self) -> list[tuple[int, int]]:
+        shards = {r.shard for r in self.runs if r.shard}
+        if not shards:
+            return []
+        n = max(s[1] for s in shards)
+        return [(i, n) for i in range(n) if i not in {s[0] for s in shards}]
+
+    def unfinished(self) -> list[NavRun]:
+        return [r for r in self.runs if r.num_episodes and len(r.episodes) < r.num_episodes]
 
     @property
     def partial(self) -> bool:
-        return bool(self.expected) and len(self.episodes) < self.expected
+        return bool(self.unfinished() or self.missing_shards())
+
+    def resume(self) -> tuple[tuple[tuple[str, ...], ...], str]:
+        """(commands that finish this result, what they finish)."""
+        cmds, what = [], []
+        for r in self.unfinished():
+            if r.command:
+                cmds.append(r.command)
+            what.append(f"{r.rel} ({len(r.episodes)} of {r.num_episodes} episodes done)")
+        base = next((r.command for r in self.runs if r.command and r.shard), None)
+        for i, n in self.missing_shards():
+            if base:
+                cmds.append(_with_shard(base, i, n))
+            what.append(f"shard {i}/{n}, not started")
+        return tuple(cmds), "finishes " + ", ".join(what)
 
     def source(self) -> Source:
         r = self.runs[0]
@@ -86,8 +126,7 @@ class Context:
                     if ep["episode_id"] not in seen:
                         seen.add(ep["episode_id"])
                         episodes.append(ep)
-            expected = max((r.num_episodes or 0) for r in runs) or None
-            results.append(NavResult(tuple(runs), tuple(episodes), expected, len(cands) - len(runs)))
+            results.append(NavResult(tuple(runs), tuple(episodes), len(cands) - len(runs)))
 
         def rank(res: NavResult):
             sha = res.runs[0].assist.model.sha256 if res.runs[0].assist else None
@@ -108,12 +147,17 @@ class Context:
                 count[r.scene_set] = count.get(r.scene_set, 0) + len(r.episodes)
         return sorted(count, key=lambda s: (-count[s], str(s)))
 
-    def episodes_file(self, task: str, scene_set: str | None) -> str | None:
-        """An episodes file that a run of this task and scene set used, so new runs use the same episodes."""
+    def episodes_source(self, task: str, scene_set: str | None) -> tuple[str | None, int | None]:
+        """(episodes file, count) a new run of this task needs to meet the existing runs' episodes.
+
+        On navigate's own held-out houses no file is needed (its episode generator is seeded);
+        on another scene set, the file (and count) of an existing run of that set."""
+        if scene_set is None or scene_set == default_scene_set():
+            return None, None
         for r in sorted(self.records.nav, key=lambda r: r.rel):
-            if r.task == task and r.scene_set == scene_set and r.episodes_file:
-                return r.episodes_file
-        return None
+            if r.task == task and r.scene_set == scene_set and r.episodes_file and not r.shard:
+                return r.episodes_file, r.num_episodes
+        return None, None
 
     def nav_cells(self, spec: NavSpec, planned: bool = True, scene_set: str | None = None) -> dict[str, Cell]:
         """{"sr", "spl", "soft_spl", "steps", "calls", "plmd_s", "wall_s"} cells of the spec's episodes.
@@ -122,12 +166,13 @@ class Context:
         without it any scene set answers, and the table's checks warn when they differ."""
         res = self.nav(spec, scene_set)
         plan_set = scene_set if scene_set is not None else next(iter(self.scene_sets(spec.task)), None)
-        need = NavNeed(spec, plan_set, self.episodes_file(spec.task, plan_set)) if planned else None
+        need = NavNeed(spec, plan_set, *self.episodes_source(spec.task, plan_set)) if planned else None
         if res is None or not res.episodes:
             return {k: Cell(need=need) for k in ("sr", "spl", "soft_spl", "steps", "calls", "plmd_s", "wall_s")}
         eps = res.episodes
         if need is not None and res.partial:
-            need = NavNeed(spec, need.scene_set, need.episodes_file, resume=res.runs[0].rel)
+            cmds, note = res.resume()
+            need = NavNeed(spec, need.scene_set, need.episodes_file, need.episodes_count, cmds, note)
         kw = dict(source=res.source(), marks=res.marks(), partial=res.partial, need=need if res.partial else None)
         wall = [e["wall_s"] for e in eps]
         plmd = [e["plmd_s"] if spec.plmd else (e["plmd_s"] or 0.0) for e in eps]

@@ -94,7 +94,11 @@ class NavNeed:
     spec: NavSpec
     scene_set: str | None = None  # the column's scene set (None: navigate's default episodes)
     episodes_file: str | None = None  # an episodes file of that scene set, from an existing run
-    resume: str | None = None  # an unfinished run folder (relative to --runs) to finish instead
+    episodes_count: int | None = None  # how many of its episodes that run used
+    # Commands that finish an unfinished run (its recorded command; a missing shard's with that
+    # --shard), with a note saying what they finish; empty: a fresh run.
+    resume: tuple[tuple[str, ...], ...] = ()
+    resume_note: str = ""
 
 
 @dataclass(frozen=True)

@@ -44,14 +44,14 @@ def write_checkpoint(folder: Path, variant="plmd", fusion="spade", T=100, sha=SH
         "resolution": 128, "palette": "plmd", "training": training, "files": {"model.safetensors": sha}})
 
 
-def episodes(name: str, n: int, p: float, plmd_share: float | None) -> list[dict]:
+def episodes(name: str, n: int, p: float, plmd_share: float | None, first_id: int = 0) -> list[dict]:
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     out = []
     for i in range(n):
         success = int(rng.random() < p)
         steps = int(rng.integers(60, 500))
         wall = round(steps * 0.04 * (1 + (plmd_share or 0.0)), 4)
-        out.append({"episode_id": f"ep{i:03d}", "scene_id": f"house-{1000 + i % 5}", "success": success,
+        out.append({"episode_id": f"ep{first_id + i:03d}", "scene_id": f"house-{1000 + i % 5}", "success": success,
                     "spl": round(success * float(rng.uniform(0.2, 0.9)), 4), "soft_spl": round(float(rng.uniform(0.1, 0.9)), 4),
                     "distance_to_goal": round(float(rng.uniform(0, 6)) * (1 - success), 4), "steps": steps, "wall_s": wall,
                     "plmd_s": round(wall * plmd_share, 4) if plmd_share else 0.0,
@@ -61,7 +61,7 @@ def episodes(name: str, n: int, p: float, plmd_share: float | None) -> list[dict
 
 def write_nav(runs: Path, name: str, task: str, strategy: str, *, p: float = 0.5, n: int = 10, num: int | None = None,
               plmd: dict | None = None, scene_set: str = "heldout-houses", episodes_sha: str | None = None,
-              machine: str = "box-a") -> Path:
+              machine: str = "box-a", shard: tuple[int, int] | None = None, first_id: int = 0) -> Path:
     folder = runs / name
     block = None
     if plmd is not None:
@@ -70,10 +70,13 @@ def write_nav(runs: Path, name: str, task: str, strategy: str, *, p: float = 0.5
     _write(folder / "run.json", {
         "format": "plmd-navigation", "format_version": 1, "task": task, "strategy": strategy, "plmd": block,
         "episodes_file": f"episodes/{task}.json.gz", "episodes_sha256": episodes_sha or EPISODES_SHA[task],
-        "scene_set": scene_set, "num_episodes": num or n, "seed": 0,
-        "command": ["plmd", "navigate", "--task", task, "--strategy", strategy, "--out", f"runs/{name}"],
+        "scene_set": scene_set, "num_episodes": num or n, "seed": 0, "shard": list(shard) if shard else None,
+        # navigate --out OUT --shard i/n writes OUT/shard-i-of-n and records the command it was given
+        "command": ["/venv/bin/plmd", "navigate", "--task", task, "--strategy", strategy,
+                    "--out", f"runs/{name.rsplit('/shard-', 1)[0]}"]
+        + (["--shard", f"{shard[0]}/{shard[1]}"] if shard else []),
         "config": {}, "plmd_version": "0.1.0", "machine": {"node": machine}, "device": "cpu"})
-    eps = episodes(name, n, p, 0.18 if plmd is not None else None)
+    eps = episodes(name, n, p, 0.18 if plmd is not None else None, first_id)
     (folder / "episodes.jsonl").write_text("".join(json.dumps(e, sort_keys=True) + "\n" for e in eps))
     return folder
 

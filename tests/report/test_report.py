@@ -118,15 +118,20 @@ def test_format_1_evaluations_lack_newer_metrics_as_missing_cells_not_planned(ba
 
 def test_shards_of_one_run_are_merged_episode_by_episode(bare):
     runs = bare / "runs"
-    a = write_nav(runs, "shard-0", "iin", "iin", n=6, num=12)
-    b = write_nav(runs, "shard-1", "iin", "iin", n=6, num=12)
-    lines = [json.loads(x) for x in (b / "episodes.jsonl").read_text().splitlines()]
-    for i, e in enumerate(lines):
-        e["episode_id"] = f"ep{100 + i}"
-    (b / "episodes.jsonl").write_text("".join(json.dumps(e) + "\n" for e in lines))
+    write_nav(runs, "nav-iin-iin/shard-0-of-2", "iin", "iin", n=6, shard=(0, 2))
+    write_nav(runs, "nav-iin-iin/shard-1-of-2", "iin", "iin", n=6, shard=(1, 2), first_id=100)
     c = cell(build_report("main", CFG), "IIN (IEVE)", "iin0_sr")
-    assert c.n == 12 and not c.partial and c.source.rel == "shard-0+shard-1"
-    assert a.exists()
+    assert c.n == 12 and not c.partial and c.source.rel == "nav-iin-iin/shard-0-of-2+nav-iin-iin/shard-1-of-2"
+
+
+def test_a_missing_shard_is_partial_and_planned_with_its_shard(bare):
+    write_nav(bare / "runs", "nav-iin-iin/shard-0-of-3", "iin", "iin", n=4, shard=(0, 3))
+    report = build_report("main", CFG)
+    c = cell(report, "IIN (IEVE)", "iin0_sr")
+    assert c.partial and c.n == 4
+    shells = [j.shell() for j in make_plan(report, CFG).jobs if "--task iin --strategy iin --out" in j.shell()]
+    assert shells == [f"plmd navigate --task iin --strategy iin --out runs/nav-iin-iin --shard {i}/3"
+                      for i in (1, 2)]
 
 
 # ---- provenance warnings and marks ---------------------------------------------------------------
@@ -154,7 +159,7 @@ def test_times_from_different_machines_warn(root):
         "checkpoint": "runs/gone", "checkpoint_sha256": "7" * 64,
         "model": {"variant": "plmd", "fusion": "attention", "T": 100}})
     warnings = build_report("network", CFG).tables[0].warnings
-    assert any("machine/device pairs" in w and "box-b / cpu" in w for w in warnings)
+    assert any("2 machines" in w and "box-b" in w for w in warnings)
 
 
 def test_marks_say_where_a_model_came_from(root):
@@ -172,7 +177,8 @@ def test_an_unfinished_run_is_shown_with_its_n_and_planned_to_finish(root):
     c = cell(report, "Image Replacement", "mron_sr")
     assert c.partial and c.n == 6
     jobs = [j for j in make_plan(report, CFG).jobs if "nav-mron-mcoconav-plmd-imgrep" in j.shell()]
-    assert len(jobs) == 1 and jobs[0].argv[-1] == "runs/nav-mron-mcoconav-plmd-imgrep"  # its recorded command
+    # Its recorded command, as a user types it (the record holds the full path of the plmd script).
+    assert [j.shell() for j in jobs] == ["plmd navigate --task mron --strategy mcoconav --out runs/nav-mron-mcoconav-plmd-imgrep"]
     assert "6 of 10" in jobs[0].note
 
 
@@ -311,3 +317,21 @@ def test_all_renders_every_table_and_report_does_not_import_torch(root):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root,
                           env={"PYTHONPATH": str(Path(__file__).resolve().parents[2]), "OMP_NUM_THREADS": "1"})
     assert proc.returncode == 0, proc.stderr
+
+
+def test_cli_run_executes_the_plan_and_reports_what_it_wrote(bare, cli):
+    """--run end to end on the one job that is cheap here: a benchmark script that prints JSON."""
+    script = bare / "benchmarks" / "complete.py"
+    script.parent.mkdir()
+    script.write_text("import json\nprint(json.dumps({'results': [{'arch': 'small', 'variant': 'plmd', 'resolution': 128, "
+                      "'device': 'cpu', 'parameters': {'main': 1000000}, 'gflops_per_step': 2.0, "
+                      "'latency_per_completion': {'100': {'median_s': 1.5}}}]}))\n")
+    code, out, err = cli("report", "efficiency", "--checkpoint", "ckpt/plmd", "--run", "--only", "benchmark",
+                         "-f", "markdown")
+    assert code == 0, err
+    assert "running: mkdir -p runs/bench-complete && python benchmarks/complete.py" in err
+    assert json.loads((bare / "runs/bench-complete/benchmark.json").read_text())["results"][0]["gflops_per_step"] == 2.0
+    row = next(line for line in out.splitlines() if line.startswith("| plmd | small @ 128 px"))
+    assert "| 1.00 | 2.00 | 200.0 | 4.00 | 1.50 |" in row  # parameters, per step, per completion (x T), per nav step
+    # The paper-sized row stays missing and planned: this fake script does not print it (the real one does).
+    assert "| plmd | paper @ 256 px | -- |" in out
