@@ -29,8 +29,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
-
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.pairs import snapshot_pairs, split_by_names, split_by_scene
 from plmd_cli.data.store import DatasetWriter

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-
 from plmd_cli.data.crop import View, crop_side_cells, make_views
 from plmd_cli.data.store import PairImages
 from plmd_cli.labelmap import UNKNOWN, observed_mask

@@ -207,7 +207,7 @@ def load_array(path: str | os.PathLike) -> tuple[np.ndarray, dict]:
             return np.asarray(z[key]), {k: np.asarray(z[k]) for k in META_KEYS if k in files}
     except PlmdError:
         raise
-    except Exception as e:  # numpy raises many types for corrupt or pickled files
+    except Exception as e:  # noqa: BLE001 - numpy raises many types for corrupt or pickled files
         raise PlmdError(f"{path} is not a readable .npy/.npz array file ({type(e).__name__}); "
                         "save the (C, H, W) map with numpy.save or numpy.savez.") from None
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.labelmap import DEFAULT_PALETTE, load_palette
+from plmd_cli.labelmap import DEFAULT_PALETTE, canonical_category, load_palette
 from plmd_cli.world.mesh import STRUCTURE_MATERIALS, make_textures
 from plmd_cli.world.scene import Instance, Scene
 from plmd_cli.world.types import AgentSpec
@@ -104,12 +104,9 @@ def scene_from_mesh_file(path, *, agent_radius_m: float = AgentSpec().radius_m) 
     for e in entries:
         cat = e.get("category")
         if cat is not None:
-            try:
-                cat = palette.categories[palette.category_index(str(cat))]
-            except PlmdError:
-                cat = str(cat)
-                if cat not in categories:
-                    categories.append(cat)
+            cat = canonical_category(str(cat), palette)
+            if cat not in categories:
+                categories.append(cat)
         sel = face_inst == int(e["id"])
         if sel.any():
             p = tris[sel].reshape(-1, 3)

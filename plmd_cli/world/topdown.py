@@ -32,6 +32,7 @@ objects; unknown cells stay empty. Row grows with y, column with x (plmd_cli.cor
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,19 +58,19 @@ from plmd_cli.labelmap import (
     read_label_map,
     read_layout_array,
 )
-from plmd_cli.labelmap.io import TENSOR_SUFFIXES
-from plmd_cli.labelmap.layouts import AGENT, EXPLORED, IGNORE, NAVIGABLE, OBSTACLE_ROLE, PAST, WALL
+from plmd_cli.labelmap.io import TENSOR_SUFFIXES, write_map_tensor
+from plmd_cli.labelmap.layouts import AGENT, EXPLORED, IGNORE, NAVIGABLE, OBSTACLE_ROLE, PAST, TENSOR, WALL
 from plmd_cli.labelmap.palette import normalise_name
 from plmd_cli.world.mesh import STRUCTURE_MATERIALS, MeshBuilder, make_textures
 from plmd_cli.world.scene import Instance, Scene
-from plmd_cli.world.types import AgentSpec
+from plmd_cli.world.types import AgentSpec, Pose
 
 SPECKLE_CLOSING = np.ones((3, 3), bool)
 FOOTPRINT_CLOSING_M = 0.5
 WALL_BAND_M = 0.10
 WALL_HEIGHT_M = 2.5
 FURNITURE_HEIGHT_M = 0.8
-MIN_NAVIGABLE_SHARE = 0.10  # measured: exported procedural houses 0.38-0.55; the broken scenes of issue 14 ~0.01
+MIN_NAVIGABLE_SHARE = 0.10  # exported procedural houses: 0.42-0.62; the broken scenes of issue 14: ~0.01
 MAX_BORDER_SHARE = 0.5
 IMAGE_METRES_PER_PIXEL = 0.05  # label-map images state no scale: plmd's 5 cm cells
 # Typical top heights (m) for extruding objects, from the furniture table (furniture.py), by
@@ -346,9 +347,7 @@ class TopdownScene(Scene):
         super()._analyse()
         self.navigable = self.layer_navigable
 
-    def sample_start(self, rng: np.random.Generator):
-        from plmd_cli.world.types import Pose
-
+    def sample_start(self, rng: np.random.Generator) -> Pose:
         rows, cols = np.nonzero(self.start_region)
         k = int(rng.integers(len(rows)))
         x, y = self.grid.cell_to_world(rows[k], cols[k])
@@ -370,7 +369,7 @@ def scene_from_layers(layers: TopdownLayers, *, name: str = "topdown", agent_rad
     inst_of = np.zeros((H, W), np.int32)
     instances: list[Instance] = []
     for k in range(len(layers.names)):
-        lab, n = ndimage.label(layers.cat_of == k, structure=np.ones((3, 3)))
+        lab, _ = ndimage.label(layers.cat_of == k, structure=np.ones((3, 3)))
         for j, sl in enumerate(ndimage.find_objects(lab), start=1):
             m = lab[sl] == j
             iid = len(instances) + 1
@@ -518,12 +517,9 @@ def export_layout(scene: Scene, layout: str | Layout, *, speckle: float = 0.05, 
 def write_layout_file(path, array: np.ndarray, layout: Layout, grid: GridSpec) -> Path:
     """.npy: the bare array (its layout comes from its channel count, 5 cm from the layout);
     .npz: the array under `map` with metres_per_pixel, origin and the layout (name or JSON)."""
-    import json
-
-    from plmd_cli.labelmap.io import write_map_tensor
-
     path = Path(path)
-    name = layout.name if layout.source in ("registry",) or layout.name == "tensor" else json.dumps(layout.to_dict())
+    registered = layout.source == "registry" or layout.name == TENSOR
+    name = layout.name if registered else json.dumps(layout.to_dict())  # a user layout travels with the file
     if path.suffix.lower() == ".npz":
         return write_map_tensor(path, array, metres_per_pixel=grid.metres_per_pixel,
                                 origin=(grid.origin_x, grid.origin_y), layout=name)
