@@ -18,7 +18,7 @@ import torch
 
 from plmd_cli.diffusion.config import SAMPLERS
 from plmd_cli.diffusion.model import PlmdModel
-from plmd_cli.labelmap import UNKNOWN
+from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN
 
 
 def timesteps(T: int, steps: int | None) -> list[int]:
@@ -39,16 +39,38 @@ def _randn(like: torch.Tensor, generator) -> torch.Tensor:
     return torch.randn(like.shape, generator=generator, dtype=torch.float32).to(like.device, like.dtype)
 
 
-def _step(sde, net, x, mu, t, s, sampler, guide, generator, extras=None):
+def _draw_classes(probs: torch.Tensor, generator) -> torch.Tensor:
+    """One class per pixel drawn from (B, K, H, W) probabilities (inverse CDF of a uniform)."""
+    if isinstance(generator, (list, tuple)):
+        u = torch.stack([torch.rand(probs.shape[2:], generator=g) for g in generator])
+    else:
+        u = torch.rand((probs.shape[0], *probs.shape[2:]), generator=generator)
+    cdf = probs.float().cumsum(1)
+    return (cdf < u.to(probs.device)[:, None]).sum(1).clamp(max=probs.shape[1] - 1)
+
+
+def _step(sde, net, x, mu, t, s, sampler, guide, generator):
+    """One reverse step t -> s; returns (x_s, class probabilities of a categorical net or None).
+
+    A categorical net's step goes towards one class per pixel drawn from its softmax, not towards
+    the softmax mix: the posterior p(x0 | x_t) of a cell is a few separate colours, and the mix of
+    them is a colour the map never has. Stepping to the mean keeps every uncertain cell grey until
+    the end (measured: a 600-step categorical obstacle net left 98 % of unknown cells grey, which
+    the nearest-colour decode calls unknown); stepping to a draw commits each cell gradually, as
+    the x0 weight of the bridge grows towards t = 0, and later steps correct earlier draws.
+    """
     args = (x, mu, t) if guide is None else (x, mu, t, guide)
-    if extras is not None and "probs" not in extras:
-        noise_pred, logits = net(*args, with_logits=True)
-        if logits is not None:  # the first step's: p(x0 | x_T, mu), the per-cell marginal
-            extras["probs"] = logits.softmax(1)
+    probs = None
+    if getattr(net, "categorical", False):
+        _, logits = net(*args, with_logits=True)
+        probs = logits.softmax(1)
+        x0 = net.class_colors[_draw_classes(probs, generator)].permute(0, 3, 1, 2)
+        tt = torch.full((x.shape[0],), int(t), device=x.device, dtype=torch.long)
+        noise_pred = sde.noise_from_state(x, x0.to(x.dtype), mu, tt)
     else:
         noise_pred = net(*args)
     z = _randn(x, generator) if sampler == "sde" and s > 0 else None
-    return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0))  # images live in [0, 1]
+    return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0)), probs  # images live in [0, 1]
 
 
 @torch.inference_mode()
@@ -64,8 +86,10 @@ def sample_chains(
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Run both chains from x_T = mu + lambda z; returns (main, guide) images clamped to [0, 1].
 
-    With a categorical main network and an `extras` dict, extras["probs"] receives its class
-    probabilities at the first step (B, K, H, W): the model's marginal belief about every cell.
+    With categorical networks and an `extras` dict: extras["probs"] receives the main network's
+    class probabilities at the first step (B, K, H, W), the model's marginal belief p(x0 | x_T,
+    mu) about every cell; extras["main_last"] / extras["guide_last"] those of the last step,
+    which decode the completion (predict_labels).
     """
     if sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {sampler!r}")
@@ -77,8 +101,13 @@ def sample_chains(
     grid = timesteps(sde.T, steps)
     for t, s in zip(grid[:-1], grid[1:]):
         if c is not None:
-            c = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
-        x = _step(sde, model.main_net, x, mu_main, t, s, sampler, c, generator, extras)
+            c, guide_probs = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
+        x, main_probs = _step(sde, model.main_net, x, mu_main, t, s, sampler, c, generator)
+        if extras is not None and main_probs is not None:
+            extras.setdefault("probs", main_probs)
+            extras["main_last"] = main_probs
+            if c is not None:
+                extras["guide_last"] = guide_probs
         if on_step is not None:
             on_step(t)
     return x.clamp(0, 1), (c.clamp(0, 1) if c is not None else None)
@@ -91,7 +120,7 @@ def sample_guide_chain(model: PlmdModel, mu_guide: torch.Tensor, steps=None, sam
     c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
     grid = timesteps(sde.T, steps)
     for t, s in zip(grid[:-1], grid[1:]):
-        c = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
+        c, _ = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
     return c.clamp(0, 1)
 
 
@@ -107,19 +136,28 @@ def predict_labels(model: PlmdModel, inp: torch.Tensor, steps=None, sampler="sde
                    extras: dict | None = None) -> torch.Tensor:
     """Label grids (B, H, W) at model resolution -> completed grids; observed cells are kept.
 
-    Oneshot models take each cell's most likely class; diffusion models run the chains and decode.
-    `extras` as in sample_chains (oneshot models always fill it).
+    Oneshot models take each cell's most likely class. Diffusion models run the chains; an image
+    head's final states decode to the nearest palette colour, a categorical head's to the most
+    likely class of its last step (a softmax mix of colours is not a colour: its nearest palette
+    entry is biased towards whichever pastel category lies between the mixed ones).
+    `extras` as in sample_chains (oneshot models fill "probs").
     """
-    codec = model.codec
-    if model.cfg.spec.oneshot:
+    codec, spec = model.codec, model.cfg.spec
+    extras = {} if extras is None else extras
+    if spec.oneshot:
         probs = oneshot_probabilities(model, codec.main(inp))
-        if extras is not None:
-            extras["probs"] = probs
-        pred = codec.candidates[model.cfg.spec.main][1].to(inp.device)[probs.argmax(1)]
+        extras["probs"] = probs
+        return torch.where(inp != UNKNOWN, inp, codec.candidates[spec.main][1].to(inp.device)[probs.argmax(1)])
+    mu_main, mu_guide = codec.main(inp), codec.guide(inp)
+    mu_main = mu_main.contiguous(memory_format=torch.channels_last)
+    mu_guide = None if mu_guide is None else mu_guide.contiguous(memory_format=torch.channels_last)
+    x, c = sample_chains(model, mu_main, mu_guide, steps, sampler, generator, extras=extras)
+    if model.cfg.categorical:
+        main = codec.candidates[spec.main][1].to(inp.device)[extras["main_last"].argmax(1)]
+        if spec.guide == "obstacle":
+            guide = codec.candidates["obstacle"][1].to(inp.device)[extras["guide_last"].argmax(1)]
+            main = torch.where(main >= CATEGORY_BASE, main, guide)
+        pred = main
     else:
-        mu_main, mu_guide = codec.main(inp), codec.guide(inp)
-        mu_main = mu_main.contiguous(memory_format=torch.channels_last)
-        mu_guide = None if mu_guide is None else mu_guide.contiguous(memory_format=torch.channels_last)
-        x, c = sample_chains(model, mu_main, mu_guide, steps, sampler, generator, extras=extras)
         pred = codec.decode(x, c)
     return torch.where(inp != UNKNOWN, inp, pred)
