@@ -19,7 +19,6 @@ from plmd_cli.labelmap.convert import (
     UnmatchedColorsError,
     labels_to_rgb,
     rgb_to_labels,
-    tensor_to_labels,
 )
 from plmd_cli.labelmap.layouts import load_array, partial_to_labels, read_layout_array
 from plmd_cli.labelmap.palette import Palette
