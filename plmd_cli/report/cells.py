@@ -40,6 +40,8 @@ class Source:
     checkpoint: str | None = None  # weights sha256
     machine: str | None = None
     device: str | None = None
+    settings: str | None = None  # evaluation of a learned variant: sampling steps, samples, reference
+    nav_settings: tuple | None = None  # navigation: the run's task settings (max steps, success distance, ...)
 
 
 @dataclass(frozen=True)

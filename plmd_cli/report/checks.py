@@ -47,9 +47,21 @@ def provenance_warnings(table: Table, default_model: str | None = None, default_
             groups = _split([(n, s) for n, s in scoped if s.scene_set == scene_set], lambda s: s.episodes)
             if len(groups) > 1:
                 out.append(f"{table.name}: {task.upper()} cells compare different episode files: {_describe(groups)}.")
+    # Strategy knobs (prior.*, mco.*, iin.*) differ between strategies by design; the task rules
+    # and the agent's behaviour should not.
+    shared = lambda s: tuple(kv for kv in (s.nav_settings or ()) if not kv[0].startswith(("prior.", "mco.", "iin.")))  # noqa: E731
+    groups = _split([(n, s) for n, s in nav if s.nav_settings is not None], shared)
+    if len(groups) > 1:
+        dicts = [dict(g) for g in groups]
+        keys = sorted({k for d in dicts for k in d if any(e.get(k) != d.get(k) for e in dicts)})
+        labelled = {", ".join(f"{k}={dict(g).get(k, 'unset')}" for k in keys): names for g, names in groups.items()}
+        out.append(f"{table.name}: navigation cells ran with different settings: {_describe(labelled)}.")
     groups = _split(evals, lambda s: s.scene_set)
     if len(groups) > 1:
         out.append(f"{table.name}: map-quality cells come from {len(groups)} datasets: {_describe(groups)}.")
+    groups = _split([(n, s) for n, s in evals if s.settings], lambda s: s.settings)
+    if len(groups) > 1:
+        out.append(f"{table.name}: models were evaluated with different settings: {_describe(groups)}.")
     for model in sorted({s.model for _, _, s in items if s.model}):
         groups = _split([(n, s) for n, _, s in items if s.model == model], lambda s: s.checkpoint)
         pinned = model == default_model and default_sha is not None

@@ -203,6 +203,7 @@ class Planner:
             ckpt = self.checkpoint(need.model, fills)
             argv = ["plmd", "evaluate", "--data", str(self.data or "DATA"), "--checkpoint", ckpt, "--split", "val",
                     "--out", f"{self.runs}/eval-{need.model.name(self.report.default.spec)}"]
+            argv += self._eval_settings(need.model)
             if self.cfg.pairs:
                 argv += ["--limit", str(self.cfg.pairs)]
             self._add(Job("evaluate", argv, note="also scores every baseline on the same pairs"), fills)
@@ -215,6 +216,23 @@ class Planner:
             if not (self.cwd / script).is_file():
                 job.available, job.why_unavailable = False, f"{script} does not exist in this checkout"
             self._add(job, fills)
+
+    def _eval_settings(self, model: ModelSpec) -> list[str]:
+        """The default model's evaluation settings (steps, samples, reference), so that a planned
+        evaluation scores comparably to what is already there."""
+        ref = self.ctx.evaluation("plmd", self.report.default.spec)
+        if ref is None or model == self.report.default.spec:
+            return []
+        args = []
+        if ref.steps and ref.steps <= model.T:
+            args += ["--steps", str(ref.steps)]
+        if ref.samples != 1:
+            args += ["--samples", str(ref.samples)]
+        if ref.sampler != "sde":
+            args += ["--sampler", ref.sampler]
+        if ref.reference != "truth":
+            args += ["--reference", ref.reference]
+        return args
 
     def _navigate(self, need: NavNeed, fills: tuple) -> Job:
         spec = need.spec

@@ -82,6 +82,7 @@ class NavRun:
     duplicates: int = 0  # episode lines repeated (e.g. two workers finished the same episode)
     shard: tuple[int, int] | None = None  # (i, n) of `plmd navigate --shard i/n`
     command: tuple[str, ...] | None = None  # the recorded command as `plmd navigate ...`
+    settings: tuple[tuple[str, str], ...] = ()  # run.json config.nav flattened, less task and strategy
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,14 @@ class EvalRun:
     samples: int
     machine: str | None
     device: str | None
+    sampler: str = "sde"
+    reference: str = "truth"
+
+    def settings(self, model: ModelId | None) -> str:
+        """How the learned variants were sampled and scored: cells of one table should agree."""
+        steps = self.steps or (model.T if model else None)
+        return (f"{steps or '?'} steps, {self.samples} sample(s), {self.sampler}, "
+                f"against the {self.reference}")
 
 
 @dataclass(frozen=True)
@@ -169,6 +178,16 @@ def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None,
 
 
 # ---- navigation ----------------------------------------------------------------------------------
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def plmd_command(argv, name: str) -> tuple[str, ...] | None:
@@ -249,9 +268,12 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
     n = doc.get("num_episodes")
     sh = doc.get("shard")
     shard = (int(sh[0]), int(sh[1])) if isinstance(sh, list) and len(sh) == 2 and all(isinstance(x, int) for x in sh) else None
+    nav = (doc.get("config") or {}).get("nav") if isinstance(doc.get("config"), dict) else None
+    settings = tuple(sorted((k, json.dumps(v, sort_keys=True)) for k, v in _flatten(nav or {}).items()
+                            if k not in ("task", "strategy")))
     return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
                   n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),
-                  dups, shard, plmd_command(doc.get("command"), "navigate"))
+                  dups, shard, plmd_command(doc.get("command"), "navigate"), settings)
 
 
 # ---- evaluation ----------------------------------------------------------------------------------
@@ -283,7 +305,8 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     scene_set = prov.get("scene_set") or f"{root}:{dataset.get('split', cfg.get('split', '?'))}"
     pairs = dataset.get("pairs")
     return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
-                   cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"))
+                   cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
+                   str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"))
 
 
 # ---- benchmarks ----------------------------------------------------------------------------------

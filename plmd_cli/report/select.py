@@ -88,7 +88,7 @@ class NavResult:
         r = self.runs[0]
         m = r.assist.model if r.assist else None
         return Source("nav", "+".join(x.rel for x in self.runs), r.task, r.scene_set, r.episodes_sha256, model_label(m),
-                      m.sha256 if m else None, r.machine, r.device)
+                      m.sha256 if m else None, r.machine, r.device, nav_settings=r.settings)
 
     def marks(self) -> tuple[str, ...]:
         r = self.runs[0]
@@ -117,7 +117,8 @@ class Context:
         groups: dict[tuple, list[NavRun]] = {}
         for r in cands:
             sha = r.assist.model.sha256 if r.assist else None
-            groups.setdefault((r.scene_set, r.episodes_sha256, sha, r.seed), []).append(r)
+            # Runs merge only when nothing but the episodes they cover can differ.
+            groups.setdefault((r.scene_set, r.episodes_sha256, sha, r.seed, r.settings), []).append(r)
         results = []
         for runs in groups.values():
             seen, episodes = set(), []
@@ -235,7 +236,8 @@ class Context:
                 return Cell(need=EvalNeed(ModelSpec("oneshot", self.default_model.fusion, self.default_model.T), "oneshot"))
             return Cell(need=EvalNeed(model or self.default_model))
         m = run.models.get(variant)
-        src = Source("eval", run.rel, None, run.scene_set, None, model_label(m), m.sha256 if m else None, run.machine, run.device)
+        src = Source("eval", run.rel, None, run.scene_set, None, model_label(m), m.sha256 if m else None, run.machine,
+                     run.device, run.settings(m) if m else None)
         marks = (m.mark,) if m is not None and m.mark else ()
         if rate:  # a hit rate over goal trials: a proportion, so it gets a Wilson interval
             suffix = metric[len("goal_hit_rate"):]

@@ -154,6 +154,17 @@ def test_mixed_scene_sets_and_episode_files_warn(root):
     assert any("MRON cells compare different episode files" in w and "999999999999" in w for w in warnings)
 
 
+def test_runs_with_other_task_settings_are_not_merged_and_warn(root):
+    write_nav(root / "runs", "nav-iin-iin-short", "iin", "iin", max_steps=60, first_id=500)
+    report = build_report("main", CFG)
+    assert cell(report, "IIN (IEVE)", "iin0_sr").n == 10  # not merged into the 500-step run
+    assert any("other run(s) also match" in n for n in report.notes)
+    # With more episodes the short run wins the cell, and the table warns that its rows differ.
+    write_nav(root / "runs", "nav-iin-iin-short", "iin", "iin", n=20, max_steps=60, first_id=500)
+    warnings = build_report("steps", CFG).tables[0].warnings
+    assert any("ran with different settings: max_steps=500" in w and "max_steps=60" in w for w in warnings)
+
+
 def test_times_from_different_machines_warn(root):
     write_nav(root / "runs", "nav-iin-iin-plmd-fusion-attention", "iin", "iin", machine="box-b", plmd={
         "checkpoint": "runs/gone", "checkpoint_sha256": "7" * 64,
@@ -335,3 +346,12 @@ def test_cli_run_executes_the_plan_and_reports_what_it_wrote(bare, cli):
     assert "| 1.00 | 2.00 | 200.0 | 4.00 | 1.50 |" in row  # parameters, per step, per completion (x T), per nav step
     # The paper-sized row stays missing and planned: this fake script does not print it (the real one does).
     assert "| plmd | paper @ 256 px | -- |" in out
+
+
+def test_evaluations_with_different_sampling_settings_warn(root):
+    # The fixture's default model was scored with 25 sampling steps, the ir-sde one with its T = 100.
+    warnings = build_report("diffusion", CFG).tables[0].warnings
+    assert any("different settings" in w and "25 steps" in w and "100 steps" in w for w in warnings)
+    shells = [j.shell() for j in make_plan(build_report("diffusion", CFG), CFG).jobs if j.kind == "evaluate"]
+    assert shells == ["plmd evaluate --data data/h60 --checkpoint runs/ckpt-strdiffusion --split val "
+                      "--out runs/eval-strdiffusion --steps 25"]  # planned to score like the default's

@@ -99,9 +99,13 @@ def time_share(ctx: Context) -> Table:
         cells = {"plmd_s": got["plmd_s"], "wall_s": got["wall_s"]}
         for key, plmd in (("epm_base", False), ("epm_plmd", True)):
             found = _nav_bench(ctx, task, strategy, plmd)
-            cells[key] = (Cell(value=float(found[0]["episodes_per_min"]), n=found[0].get("episodes"),
-                               source=Source("bench", found[1].rel, task, machine=found[1].machine))
-                          if found else Cell(need=BenchNeed("navigate")))
+            if found:
+                entry, run = found
+                n = entry.get("episodes")
+                cells[key] = Cell(value=_num(entry["episodes_per_min"]), n=n if isinstance(n, int) else None,
+                                  source=Source("bench", run.rel, task, machine=run.machine))
+            else:
+                cells[key] = Cell(need=BenchNeed("navigate"))
             if plmd:
                 share = _num(found[0].get("plmd_share")) if found else None
                 cells["share"] = Cell(value=share, source=cells[key].source) if share is not None else Cell(

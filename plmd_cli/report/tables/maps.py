@@ -22,7 +22,7 @@ VARIANT_LABELS = {
 
 def memorization(ctx: Context) -> Table:
     columns = [Column("psnr", "PSNR", (), "mean", 2), Column("obstacle_iou", "Obstacle IoU", (), "mean", 2),
-               Column("semantic_miou", "Semantic mIoU", (), "mean", 2), Column("boundary_f1", "Boundary F1", (), "mean", 2)]
+               Column("semantic_miou", "Semantic mIoU", (), "mean", 3), Column("boundary_f1", "Boundary F1", (), "mean", 2)]
     table = Table("memorization", "Table 5: nearest-neighbour memorization check",
                   "Held-out val pairs; every metric on the cells unknown in the input only; PSNR in dB.",
                   ("Method",), columns)
