@@ -108,15 +108,22 @@ class Denoiser(nn.Module):
     SDE sees the same kind of x0 estimate, but the net can be taught with cross-entropy, which
     gives rare classes (a bed among free cells) a gradient that a colour-space L2 barely does,
     and its softmax is a per-cell class probability that goal finding can use directly.
+
+    The logits are the UNet's plus the exact per-pixel log-likelihood log p(x_t | x0 = class k)
+    (sde.class_log_likelihood): Bayes' rule with the net as the prior from context. Reading a
+    cell's own class off a nearly noise-free x_t is then free at small t instead of something
+    the net must learn (a 600-step probe without it read only 84 % of cells right at t = 1), and
+    the net spends its capacity where x_t says nothing: the layout of unseen rooms.
     """
 
     def __init__(self, unet: UNet, sde: MeanRevertingSDE, prediction: str = "x0",
-                 class_colors: torch.Tensor | None = None):
+                 class_colors: torch.Tensor | None = None, likelihood: bool = True):
         super().__init__()
         self.unet = unet
         self.sde = sde
         self.prediction = prediction
         self.categorical = class_colors is not None
+        self.likelihood = likelihood  # off for the oneshot baseline, whose x_t is the masked map itself
         if self.categorical:  # derived from the palette: not part of the saved weights
             self.register_buffer("class_colors", class_colors.float(), persistent=False)
 
@@ -127,7 +134,9 @@ class Denoiser(nn.Module):
         out = self.unet(xt, mu, t, guide).float()
         logits = None
         if self.categorical:
-            logits = out
+            if not torch.is_tensor(t) or t.ndim == 0:
+                t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
+            logits = out + self.sde.class_log_likelihood(xt, mu, self.class_colors, t) if self.likelihood else out
             out = torch.einsum("bkhw,kc->bchw", logits.softmax(1), self.class_colors) - mu.float()
         if self.prediction == "noise":
             noise = out
@@ -154,7 +163,7 @@ class PlmdModel(nn.Module):
 
         def denoiser(net_cfg, kind):
             colors = self.codec.candidates[kind][0] if cfg.categorical else None
-            return Denoiser(UNet(net_cfg), self.sde, cfg.prediction, colors)
+            return Denoiser(UNet(net_cfg), self.sde, cfg.prediction, colors, likelihood=not spec.oneshot)
 
         self.guide_net = denoiser(cfg.guide_net_config(n), spec.guide) if spec.guide else None
         self.main_net = denoiser(cfg.main_net_config(n), spec.main)

@@ -86,6 +86,18 @@ class MeanRevertingSDE:
     def sample_xt(self, x0: torch.Tensor, mu: torch.Tensor, t, noise: torch.Tensor) -> torch.Tensor:
         return self.marginal_mean(x0, mu, t) + self._at(self.sigma_bars, t, x0) * noise
 
+    def class_log_likelihood(self, xt: torch.Tensor, mu: torch.Tensor, colors: torch.Tensor, t) -> torch.Tensor:
+        """log p(x_t | x0 = colour k) per pixel, up to a constant: (B, K, H, W) for (K, C) colours.
+
+        The marginal is Gaussian around mu + (c_k - mu) e^{-theta_bar_t} with std sigma_bar_t in
+        every channel; at small t this separates the classes perfectly, at t = T barely at all.
+        """
+        xt, mu = xt.float(), mu.float()
+        decay = self._decay(t, xt).float()
+        var = self._at(self.sigma_bars, t, xt).float() ** 2
+        means = mu[:, None] + (colors.float()[None, :, :, None, None] - mu[:, None]) * decay[:, None]
+        return -((xt[:, None] - means) ** 2).sum(2) / (2 * var)
+
     def noise_from_state(self, xt: torch.Tensor, x0: torch.Tensor, mu: torch.Tensor, t) -> torch.Tensor:
         """Inverse of sample_xt: the noise that turns x0 into xt."""
         return (xt - self.marginal_mean(x0, mu, t)) / self._at(self.sigma_bars, t, xt)

@@ -45,6 +45,21 @@ def test_categorical_x0_is_a_convex_mix_of_the_chains_palette_colours(kind):
     assert ((x0_hat >= lo - 2e-4) & (x0_hat <= hi + 2e-4)).all()
 
 
+def test_untrained_categorical_denoiser_reads_the_class_off_a_clean_x_t():
+    """The likelihood term makes x_t at t = 1 decide a cell's class before any training; at t = T
+    it says (almost) nothing and the net's own logits decide."""
+    torch.manual_seed(0)
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=10, head="categorical"), PAL)
+    labels = torch.randint(0, CATEGORY_BASE + PAL.n, (2, 16, 16))
+    x0, mu = model.codec.guide(labels), torch.ones(2, 3, 16, 16)
+    x1 = model.sde.sample_xt(x0, mu, 1, torch.randn_like(x0))
+    _, logits = model.guide_net(x1, mu, 1, with_logits=True)
+    assert torch.equal(logits.argmax(1), model.codec.classes(labels, "obstacle"))
+    xT = model.sde.sample_xt(x0, mu, 10, torch.randn_like(x0))
+    _, logits_T = model.guide_net(xT, mu, 10, with_logits=True)
+    assert logits_T.softmax(1).max(1).values.mean() < 0.9  # no certainty from pure noise
+
+
 def test_categorical_plmd_trains_samples_and_gives_probabilities(tiny_dataset, tmp_path):
     train(_cfg(tiny_dataset, tmp_path / "ck", head="categorical", t_sampling="late"))
     completer = Completer.load(tmp_path / "ck")
