@@ -32,10 +32,13 @@ class ReportConfig:
     seed: int = 0
 
     def base_strategies(self) -> dict[str, str]:
+        from plmd_cli.nav.strategies import check_strategy
+
         out = dict(BASE_STRATEGIES)
         for task, strategy in self.strategies:
             if task not in TASKS:
                 raise PlmdError(f"--strategy names task '{task}'; tasks are {', '.join(TASKS)}.")
+            check_strategy(strategy, task)  # one sentence for a strategy navigate cannot run on that task
             out[task] = strategy
         return out
 

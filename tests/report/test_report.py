@@ -308,7 +308,8 @@ def test_cli_bad_input_is_one_sentence_and_exit_1(root, cli):
                        (("report", "main", "--runs", "missing"), "not a folder of run records"),
                        (("report", "main", "--plan", "--run"), "not both"),
                        (("report", "steps", "--task", "walk"), "--task must be one of"),
-                       (("report", "main", "--only", "cook", "--plan"), "--only cook")):
+                       (("report", "main", "--only", "cook", "--plan"), "--only cook"),
+                       (("report", "ablations", "--strategy", "on=mcoconav"), "--strategy mcoconav is for MRON")):
         code, _, err = cli(*args)
         assert code == 1 and text in err, (args, err)
 
