@@ -22,7 +22,7 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.grid import GridSpec
-from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, Window, action_towards, known_window
+from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, Window, action_towards, geodesic_distance, known_window
 from plmd_cli.world.types import Action, AgentSpec, Observation, Pose
 
 
@@ -72,12 +72,10 @@ class Plan:
         return g
 
     def area_goal(self, cells_full: np.ndarray, radius_cells: float) -> np.ndarray | None:
-        """Traversible cells within `radius_cells` of any of `cells_full` ((K, 2) full-grid cells).
-
-        Falls back to the near cells themselves when none of them is traversible (the planner then
-        aims at the closest one it can get to); None when no cell lies inside the window."""
-        from scipy import ndimage
-
+        """Traversible cells within `radius_cells` of any of `cells_full` ((K, 2) full-grid cells),
+        measured along paths that avoid the known obstacles: a cell behind a wall is not "near" an
+        object however close it is. Falls back to the near cells themselves when none is
+        traversible; None when no cell lies inside the window."""
         rc = np.asarray(cells_full, dtype=np.int64).reshape(-1, 2) - (self.window.r0, self.window.c0)
         h, w = self.traversible.shape
         inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
@@ -87,7 +85,7 @@ class Plan:
         seed[rc[inside, 0], rc[inside, 1]] = True
         if radius_cells <= 0:
             return seed
-        near = ndimage.distance_transform_edt(~seed) <= radius_cells
+        near = geodesic_distance(~self.obstacle, seed) <= radius_cells
         goal = near & self.traversible
         return goal if goal.any() else near
 

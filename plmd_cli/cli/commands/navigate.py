@@ -1,0 +1,182 @@
+"""`plmd navigate`: ObjectNav / Instance-ImageNav / Multi-Robot ObjectNav episodes with a strategy,
+optionally assisted by PLMD; per-episode records, resumable, in the paper's table layout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from typer.core import TyperCommand
+
+from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+
+DEFAULT_CHECKPOINT = ":default:"  # what a bare `--plmd` stands for: the shipped checkpoint
+
+
+class NavigateCommand(TyperCommand):
+    """`--plmd` takes an optional value: a bare `--plmd` means the default checkpoint."""
+
+    def parse_args(self, ctx, args):
+        out = []
+        for i, a in enumerate(args):
+            out.append(a)
+            if a == "--plmd" and (i + 1 == len(args) or args[i + 1].startswith("-")):
+                out.append(DEFAULT_CHECKPOINT)
+        return super().parse_args(ctx, out)
+
+
+def _pair(text: str, what: str, sep: str, cast=int) -> tuple:
+    from plmd_cli.core.errors import PlmdError
+
+    parts = text.split(sep)
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return cast(parts[0]), cast(parts[1])
+    except ValueError:
+        raise PlmdError(f"{what} must look like A{sep}B (got {text!r}).") from None
+
+
+def _houses(text: str) -> tuple[int, ...]:
+    from plmd_cli.core.errors import PlmdError
+
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            a, _, b = part.partition("-")
+            out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    except ValueError:
+        raise PlmdError(f"--houses must list house seeds like 5000-5019 or 5000,5003 (got {text!r}).") from None
+    return tuple(out)
+
+
+def _table(result: dict) -> None:
+    from rich.table import Table
+
+    s = result["summary"]
+    method = result["strategy"] + (" + PLMD" if result["plmd"] else "")
+    t = Table(title=f"{result['task'].upper()} on {result['scene_set']} ({s['episodes']} episodes)", title_justify="left")
+    for col in ("Method", "SR", "SPL", "SoftSPL", "DTG (m)", "steps", "s / episode", "PLMD share"):
+        t.add_column(col, justify="left" if col == "Method" else "right")
+
+    def f(v, fmt="{:.3f}"):
+        return "-" if v is None else fmt.format(v)
+
+    t.add_row(method, f(s["success"]), f(s["spl"]), f(s["soft_spl"]), f(s["distance_to_goal"], "{:.2f}"),
+              f(s["steps"], "{:.0f}"), f(s["wall_s"], "{:.1f}"),
+              f(s["plmd_share"], "{:.0%}") if result["plmd"] else "-")
+    console.print(t)
+    console.print(f"records: {result['out']}/episodes.jsonl" + (f" ({result['resumed']} resumed)" if result["resumed"] else ""))
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("navigate", cls=NavigateCommand)
+    def navigate_cmd(
+        task: Annotated[str, typer.Option("--task", help="on (ObjectNav), iin (Instance-ImageNav) or mron (multi-robot ObjectNav).")] = "on",
+        strategy: Annotated[str, typer.Option("--strategy", help="fbe, prior, mcoconav (MRON), iin (IIN) or oracle-map; --list says what each is.")] = "fbe",
+        plmd: Annotated[Optional[str], typer.Option("--plmd", metavar="[CKPT]", help="Assist the strategy with PLMD; a bare --plmd uses the shipped checkpoint.")] = None,
+        episodes: Annotated[Optional[Path], typer.Option("--episodes", help="habitat episode file (.json.gz) to run; default: generate on held-out houses.")] = None,
+        num_episodes: Annotated[Optional[int], typer.Option("--num-episodes", help="Episodes to generate (default 50), or the first N of --episodes.")] = None,
+        scene_dir: Annotated[Optional[Path], typer.Option("--scene-dir", help="Folder of the episodes' scene files (or of scenes to generate episodes on).")] = None,
+        houses: Annotated[str, typer.Option("--houses", help="Procedural house seeds to generate episodes on (never the training seeds 0-419).")] = "5000-5019",
+        robots: Annotated[int, typer.Option("--robots", help="MRON: robots per episode.")] = 2,
+        out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (resumed if it holds a partial run); default runs/nav-TASK-STRATEGY[-plmd].")] = None,
+        workers: Annotated[int, typer.Option("--workers", help="Worker processes (records do not depend on it).")] = 1,
+        shard_text: Annotated[Optional[str], typer.Option("--shard", help="I/N: run every N-th episode from I (job arrays), into OUT/shard-I-of-N.")] = None,
+        video: Annotated[bool, typer.Option("--video", help="Write PNG frames and a GIF of the paper-style picture.")] = False,
+        video_episodes: Annotated[Optional[str], typer.Option("--video-episodes", help="Comma-separated episode ids to film (default: the first).")] = None,
+        max_steps: Annotated[int, typer.Option("--max-steps", help="Step budget per robot.")] = 500,
+        success_distance: Annotated[float, typer.Option("--success-distance", help="Metres to the nearest goal view point (all within 1 m of the goal, in view) that count as success; paper ON: 0.2.")] = 0.2,
+        semantics: Annotated[str, typer.Option("--semantics", help="noisy (segmentation stand-in) or gt.")] = "noisy",
+        iin_explorer: Annotated[str, typer.Option("--iin-explorer", help="iin: explore with fbe or prior.")] = "fbe",
+        diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
+        diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps T (default 100; at most the checkpoint's T).")] = 100,
+        plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
+        no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every predicted goal pixel is a goal (no HDBSCAN).")] = False,
+        image_replacement: Annotated[bool, typer.Option("--image-replacement", help="Ablation: the strategy reads the completed map wherever its own is unknown.")] = False,
+        weights: Annotated[str, typer.Option("--weights", help="Cluster weights DENSITY,SIZE,DISTANCE.")] = "0.5,0.4,0.1",
+        device: Annotated[str, typer.Option("--device", help="Device of the PLMD model (cpu, cuda, auto).")] = "cpu",
+        episodes_only: Annotated[bool, typer.Option("--episodes-only", help="Write the generated episode file into OUT and stop.")] = False,
+        list_strategies: Annotated[bool, typer.Option("--list", help="List the strategies (what each is and is not) and exit.")] = False,
+        seed: SeedOpt = 0,
+        json_output: JsonOpt = False,
+    ) -> None:
+        """Navigate ObjectNav / Instance-ImageNav / multi-robot episodes with a strategy, with or without PLMD."""
+        from plmd_cli.core.errors import PlmdError
+        from plmd_cli.nav.config import AssistConfig, IinConfig, NavConfig
+        from plmd_cli.nav.generate import EpisodeSpec
+        from plmd_cli.nav.runner import RunSpec, navigate
+        from plmd_cli.nav.strategies import check_strategy, describe
+
+        if list_strategies:
+            items = describe()
+
+            def human_list() -> None:
+                for s in items:
+                    console.print(f"[bold]{s['name']}[/] ({'/'.join(t.upper() for t in s['tasks'])}): {s['summary']}\n"
+                                  f"    not: {s['limits']}")
+
+            emit({"strategies": items}, json_output, human_list)
+            return
+        config = NavConfig(task=task, strategy=strategy, max_steps=max_steps, success_distance_m=success_distance,
+                           semantics=semantics, iin=IinConfig(explorer=iin_explorer))
+        check_strategy(strategy, task)
+        assist = None
+        if plmd is not None:
+            from plmd_cli.diffusion.config import default_checkpoint_dir
+            from plmd_cli.localize import ClusterWeights
+
+            ckpt = str(default_checkpoint_dir()) if plmd == DEFAULT_CHECKPOINT else plmd
+            w = ClusterWeights.parse(weights)
+            assist = AssistConfig(checkpoint=ckpt, diffuse=_pair(diffuse, "--diffuse", ","), steps=diffuse_steps,
+                                  samples=plmd_samples, clustering=not no_clustering, image_replacement=image_replacement,
+                                  weights=(w.density, w.size, w.distance), device=device)
+            from plmd_cli.diffusion.checkpoint import read_checkpoint_config
+
+            read_checkpoint_config(ckpt)  # a missing or broken checkpoint fails now, not at step 100
+        elif no_clustering or image_replacement:
+            raise PlmdError("--no-clustering and --image-replacement are PLMD ablations; add --plmd.")
+        if episodes is not None and (houses != "5000-5019" or episodes_only):
+            raise PlmdError("--houses and --episodes-only generate episodes; they do not go with --episodes FILE.")
+        gen = None
+        if episodes is None:
+            gen = EpisodeSpec(task=task, num_episodes=num_episodes or 50, seed=seed,
+                              houses=_houses(houses) if scene_dir is None else (),
+                              scene_dir=str(scene_dir) if scene_dir is not None else None, robots=robots)
+        run_shard = None
+        if shard_text is not None:
+            run_shard = _pair(shard_text, "--shard", "/")
+        name = f"nav-{task}-{strategy}" + ("-plmd" if assist else "")
+        spec = RunSpec(out=str(out or Path("runs") / name), config=config, assist=assist,
+                       episodes_file=str(episodes) if episodes is not None else None, generate=gen,
+                       scene_dir=str(scene_dir) if (scene_dir is not None and episodes is not None) else None,
+                       limit=num_episodes if episodes is not None else None, seed=seed, shard=run_shard,
+                       video=tuple(v.strip() for v in video_episodes.split(",")) if video_episodes else ())
+        if episodes_only:
+            from plmd_cli.nav.runner import episodes_for
+
+            folder = spec.folder()
+            folder.mkdir(parents=True, exist_ok=True)
+            eps, path, scene_set = episodes_for(spec, folder, lambda d, n: progress(d, n, disable=json_output))
+            result = {"episodes_file": str(path), "episodes": len(eps), "scene_set": scene_set}
+            emit(result, json_output, lambda: console.print(f"[bold]{path}[/]: {len(eps)} {task.upper()} episodes on {scene_set}"))
+            return
+        if video and not spec.video:
+            spec = _first_episode_video(spec)
+        result = navigate(spec, workers=workers, progress=lambda d, n: progress(d, n, disable=json_output))
+        emit(result, json_output, lambda: _table(result))
+
+
+def _first_episode_video(spec):
+    """--video without --video-episodes films the run's first episode (after sharding)."""
+    from dataclasses import replace
+
+    from plmd_cli.nav.episodes import shard
+    from plmd_cli.nav.runner import episodes_for
+
+    folder = spec.folder()
+    folder.mkdir(parents=True, exist_ok=True)
+    eps, _path, _set = episodes_for(spec, folder)
+    eps = shard(eps, *spec.shard) if spec.shard else eps
+    return replace(spec, video=(eps[0].episode_id,) if eps else ())

@@ -1,0 +1,142 @@
+"""The PLMD plug-in (paper 3.3), per robot, around any strategy.
+
+Diffuse@[start, every]: at global steps start, start + every, ... the robot's own label map goes
+to the Completer (which crops the observed region with a margin, resizes it to the model
+resolution, runs the two chains and pastes the prediction into the unknown cells only). The
+goal category's per-category probabilities from `complete_with_probabilities` are clustered by
+`localize` (HDBSCAN, density / size / distance weights; distance measured from the robot); the
+best cluster's core becomes the robot's goal CANDIDATE, which outranks the strategy's own
+exploration goal until it is reached, seen to be something else, or replaced at the next call.
+No valid cluster: the base strategy decides. Either way the completed map stays available to the
+base strategy's scorer (Robot.context_labels: frontiers scored on the completed map) and, with
+`image_replacement`, to everything the strategy reads.
+
+As the paper describes, PLMD generates "until the candidate goal set is identified or the
+navigation strategy locates the goal": a scheduled call is skipped (and counted) while the
+robot holds a candidate or has located the goal itself.
+
+torch is imported only here, and only when the first completion runs (nav/ imports without it);
+the Completer is loaded once per process and checkpoint.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from plmd_cli.labelmap import UNKNOWN
+from plmd_cli.mapping.disc import stamp_disc
+from plmd_cli.nav.config import AssistConfig
+from plmd_cli.nav.robot import CANDIDATE, Target
+
+_COMPLETERS: dict = {}
+
+
+def get_completer(checkpoint: str, device: str = "cpu", palette=None):
+    """The Completer of a checkpoint, loaded at most once per process."""
+    key = (str(Path(checkpoint).resolve()), device)
+    if key not in _COMPLETERS:
+        from plmd_cli.diffusion.complete import Completer  # imports torch: the one place nav/ needs it
+
+        _COMPLETERS[key] = Completer.load(checkpoint, device=device, palette=palette)
+    return _COMPLETERS[key]
+
+
+def checkpoint_provenance(config: AssistConfig) -> dict:
+    """run.json's plmd block: checkpoint path and weights hash, the schedule and the options."""
+    from plmd_cli.diffusion.checkpoint import checkpoint_identity
+
+    ident = checkpoint_identity(config.checkpoint)
+    return {"checkpoint": str(config.checkpoint), "checkpoint_sha256": ident["checkpoint_sha256"],
+            "model": ident["model"], "diffuse": list(config.diffuse), "steps": config.steps,
+            "samples": config.samples, "clustering": config.clustering,
+            "image_replacement": config.image_replacement, "weights": list(config.weights)}
+
+
+class PlmdAssist:
+    def __init__(self, config: AssistConfig, robot, seed: int) -> None:
+        self.config = config
+        self.seed = int(seed)
+        self.completed: np.ndarray | None = None  # the last completed label grid (full map)
+        self.probabilities: np.ndarray | None = None  # its goal-category probability (H, W)
+        self.clusters: list = []  # the last call's ranked GoalCandidates (for pictures)
+        self.candidate: Target | None = None
+        self.ruled_out = np.zeros(robot.grid.shape, dtype=bool)  # candidate areas found empty
+        self.calls = 0
+        self.skipped = 0
+        self.candidates_made = 0
+        self.seconds = 0.0
+
+    # ---- the schedule -------------------------------------------------------------------------------
+    def step(self, robot, t: int, located: bool) -> None:
+        self._drop_if_refuted(robot)
+        if not self.config.due(t):
+            return
+        if located or self.candidate is not None:
+            self.skipped += 1
+            return
+        t0 = time.perf_counter()
+        self._complete(robot)
+        self.seconds += time.perf_counter() - t0
+
+    def _complete(self, robot) -> None:
+        from plmd_cli.localize import ClusterWeights, localize
+
+        cfg = self.config
+        completer = get_completer(cfg.checkpoint, cfg.device, robot.palette)
+        labels = robot.labels()
+        (done, probs), = completer.complete_with_probabilities([labels], steps=cfg.steps, samples=cfg.samples,
+                                                              seed=self.seed * 1000 + self.calls)
+        self.calls += 1
+        self.completed = done
+        goal_p = probs[robot.goal.index]
+        goal_p[self.ruled_out | robot.rejected] = 0.0
+        self.probabilities = goal_p
+        self.candidate, self.clusters = None, []
+        cells_per_m = 1.0 / robot.grid.metres_per_pixel
+        if cfg.clustering:
+            probs[robot.goal.index] = goal_p
+            result = localize(probs, robot.palette, robot.goal.category, reference_rc=robot.cell,
+                              weights=ClusterWeights(*cfg.weights), grid=robot.grid)
+            self.clusters = result.candidates
+            if result.best is not None:
+                core = np.array([[result.best.row, result.best.col]])
+                self.candidate = Target(CANDIDATE, core, cfg.candidate_radius_m * cells_per_m, "plmd")
+        else:  # ablation "w/o clustering": every predicted goal pixel is a goal
+            cells = np.argwhere(goal_p > 0.5)
+            if len(cells) >= cfg.min_goal_pixels:
+                self.candidate = Target(CANDIDATE, cells, cfg.candidate_radius_m * cells_per_m, "plmd")
+        if self.candidate is not None:
+            self.candidates_made += 1
+
+    # ---- a candidate's end -------------------------------------------------------------------------
+    def resolve(self, robot, target: Target) -> None:
+        """The robot reached the candidate (the goal was not there, or it would have been located)
+        or cannot reach it: rule the area out and let the base strategy decide."""
+        self._rule_out(robot, target.cells)
+        self.candidate = None
+
+    def _drop_if_refuted(self, robot) -> None:
+        """A candidate whose cells the robot has now seen as something other than the goal."""
+        if self.candidate is None:
+            return
+        labels = robot.labels()
+        cells = self.candidate.cells
+        seen = labels[cells[:, 0], cells[:, 1]]
+        wrong = (seen != UNKNOWN) & (seen != robot.goal.label)
+        if wrong.all():
+            self._rule_out(robot, cells)
+            self.candidate = None
+        elif wrong.any():
+            self.candidate.cells = cells[~wrong]
+
+    def _rule_out(self, robot, cells: np.ndarray) -> None:
+        rad = int(round(self.config.reject_radius_m / robot.grid.metres_per_pixel))
+        for r, c in cells[:: max(1, len(cells) // 64)]:  # enough stamps to cover a spread-out set
+            stamp_disc(self.ruled_out, (int(r), int(c)), rad)
+
+    def record(self) -> dict:
+        return {"plmd_s": round(self.seconds, 4), "plmd_calls": self.calls, "plmd_skipped": self.skipped,
+                "plmd_candidates": self.candidates_made}

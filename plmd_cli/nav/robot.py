@@ -1,0 +1,230 @@
+"""One navigating robot: its simulator, its own map, the shared GoalFollower, a strategy, and the
+optional PLMD assist; `act(t)` decides one action.
+
+Each step the robot takes the first long-term goal that exists, in this order:
+1. the strategy's located goal (GOAL: the goal category on the robot's own map, an image match,
+   the true map) or a closer look the strategy wants (APPROACH);
+2. PLMD's goal candidate (CANDIDATE: the best cluster core of the completed map);
+3. the strategy's exploration goal (EXPLORE: a frontier).
+The follower walks there. A reached GOAL ends in STOP once the goal category is in view (with
+verify_stop; three looks without it rule those cells out); a reached or unreachable target of the
+other kinds is handed back to whoever set it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plmd_cli.labelmap import CATEGORY_BASE, OBSTACLE, UNKNOWN
+from plmd_cli.mapping.disc import stamp_disc
+from plmd_cli.mapping.follow import GoalFollower, Plan
+from plmd_cli.mapping.mapper import SemanticMapper
+from plmd_cli.mapping.planner import action_towards
+from plmd_cli.nav.config import NavConfig
+from plmd_cli.nav.goals import Goal, scene_category_index
+from plmd_cli.world.types import Action, Observation, Pose
+
+GOAL, APPROACH, CANDIDATE, EXPLORE = "goal", "approach", "candidate", "explore"
+
+
+@dataclass
+class Target:
+    kind: str
+    cells: np.ndarray  # (K, 2) full-grid (row, col) cells of what to reach
+    radius_cells: float = 0.0  # reaching any traversible cell this close to `cells` counts
+    source: str = ""  # map | image | truth | plmd | frontier
+
+    def points(self) -> list[tuple[int, int]]:
+        """Cells that the planning window must contain (the corners of the cells' box)."""
+        r0, c0 = self.cells.min(axis=0)
+        r1, c1 = self.cells.max(axis=0)
+        return [(int(r0), int(c0)), (int(r1), int(c1))]
+
+
+def components(mask: np.ndarray, min_cells: int) -> np.ndarray:
+    """The mask without its 8-connected pieces of fewer than `min_cells` cells."""
+    from scipy import ndimage
+
+    if not mask.any():
+        return mask
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(lab.ravel())
+    sizes[0] = 0
+    return sizes[lab] >= min_cells
+
+
+class Robot:
+    def __init__(self, index: int, sim, scene, start: Pose, goal: Goal, config: NavConfig, palette,
+                 category_map: list[int], seed: int) -> None:
+        self.index = index
+        self.sim, self.scene, self.start, self.goal, self.config = sim, scene, start, goal, config
+        self.palette = palette
+        self.grid = scene.grid
+        self.mapper = SemanticMapper(scene.grid, palette.n, sim.sensor, category_map, config.mapper)
+        self.follower = GoalFollower(scene.grid, sim.agent, config.explore.follow_config(), seed)
+        self.rejected = np.zeros(scene.grid.shape, dtype=bool)  # goal cells ruled out by a look
+        self.goal_semantic = scene_category_index(scene, palette, goal.index)
+        self.strategy = None  # set by the strategy factory
+        self.assist = None  # a PlmdAssist, or None
+        self.obs: Observation | None = None
+        self.positions: list[tuple[float, float]] = []
+        self.steps = 0
+        self.stopped = False
+        self.target: Target | None = None
+        self.steps_by_kind: dict[str, int] = {}  # what the robot was heading for, step by step
+        self._labels: np.ndarray | None = None
+        self._verify: tuple[tuple[int, int], int] = ((-1, -1), 0)  # (agent cell, looks without the goal)
+
+    # ---- simulation -----------------------------------------------------------------------------
+    def reset(self) -> None:
+        self.obs = self.sim.reset(self.scene, self.start)
+        self.mapper.reset(self.obs.pose)
+        self.mapper.update(self.obs)
+        self._labels = None
+        self.positions = [(self.obs.true_pose.x, self.obs.true_pose.y)]
+
+    def step(self, action: Action) -> None:
+        self.steps += 1
+        kind = self.target.kind if self.target is not None else "none"
+        self.steps_by_kind[kind] = self.steps_by_kind.get(kind, 0) + 1
+        if action == Action.STOP:
+            self.stopped = True
+            return
+        self.obs = self.sim.step(action)
+        self.mapper.update(self.obs)
+        self._labels = None
+        self.positions.append((self.obs.true_pose.x, self.obs.true_pose.y))
+
+    @property
+    def cell(self) -> tuple[int, int]:
+        p = self.obs.pose
+        return self.grid.world_to_cell(p.x, p.y)
+
+    # ---- what the robot knows -----------------------------------------------------------------------
+    def labels(self) -> np.ndarray:
+        """The robot's own label grid (cached until the next observation)."""
+        if self._labels is None:
+            self._labels = self.mapper.labels()
+        return self._labels
+
+    def completed(self) -> np.ndarray | None:
+        return None if self.assist is None else self.assist.completed
+
+    def context_labels(self) -> np.ndarray:
+        """What a scorer reads: the robot's map, with PLMD's completion in its unknown cells."""
+        own = self.labels()
+        done = self.completed()
+        return own if done is None else np.where(own == UNKNOWN, done, own)
+
+    def layers(self) -> tuple[np.ndarray, np.ndarray]:
+        """(obstacle, explored) the planner and the frontiers use."""
+        custom = self.strategy.layers(self)
+        if custom is not None:
+            return custom
+        done = self.completed()
+        if done is not None and self.assist.config.image_replacement:
+            merged = self.context_labels()
+            return (merged == OBSTACLE) | (merged >= CATEGORY_BASE), merged != UNKNOWN
+        return self.mapper.obstacle, self.mapper.explored
+
+    def mapped_goal(self, source_map: np.ndarray | None = None) -> Target | None:
+        """The goal category's trusted blobs on a map tensor (the robot's own by default)."""
+        m = self.mapper.map_tensor if source_map is None else source_map
+        mask = (m[self.goal.index] > 0.5) & ~self.rejected
+        mask = components(mask, self.config.goal_min_cells)
+        if not mask.any():
+            return None
+        return Target(GOAL, np.argwhere(mask), self._cells(self.config.stop_radius_m), "map")
+
+    def reject(self, cells: np.ndarray, radius_m: float | None = None) -> None:
+        rad = self._cells(self.config.reject_radius_m if radius_m is None else radius_m)
+        for r, c in np.asarray(cells).reshape(-1, 2):
+            stamp_disc(self.rejected, (int(r), int(c)), rad)
+
+    def _cells(self, metres: float) -> float:
+        return metres / self.grid.metres_per_pixel
+
+    def goal_in_view(self) -> bool:
+        obs = self.obs
+        seen = np.isin(obs.semantic, self.goal_semantic) & (obs.depth > 0)
+        return int(seen.sum()) >= self.config.verify_min_pixels
+
+    # ---- one decision ------------------------------------------------------------------------------
+    def act(self, t: int) -> Action:
+        self.strategy.observe(self, self.obs, t)
+        action, stuck = self.follower.recover(self.obs)
+        if stuck:
+            self.strategy.forget(self)
+        if action is not None:
+            return action
+        obstacle, explored = self.layers()
+        points = self.target.points() if self.target is not None else []
+        if self.assist is not None and self.assist.candidate is not None:
+            points += self.assist.candidate.points()
+        plan = self.follower.plan(self.obs.pose, obstacle, explored, points)
+        located = self.strategy.located(self, plan)
+        if self.assist is not None:
+            self.assist.step(self, t, located is not None)
+        updated = False
+        for _attempt in range(3):
+            target = self.strategy.located(self, plan) if _attempt else located
+            if target is None and self.assist is not None:
+                target = self.assist.candidate
+            if target is None:
+                if not updated:
+                    self.strategy.update(self, plan, t)
+                    updated = True
+                target = self.strategy.current(self)
+            self.target = target
+            if target is None:
+                if self.strategy.exhausted(self):
+                    continue
+                return self.follower.remember(Action.TURN_LEFT)  # nothing to go to: look around
+            mask = plan.area_goal(target.cells, target.radius_cells)
+            if mask is None:  # outside the window: plan once more with it inside
+                plan = self.follower.plan(self.obs.pose, obstacle, explored, points + target.points())
+                mask = plan.area_goal(target.cells, target.radius_cells)
+            if mask is not None:
+                action, reached = self.follower.towards(plan, mask)
+                if action is not None:
+                    return action
+            else:
+                reached = False
+            if reached and target.kind == GOAL:
+                action = self._stop_or_look(target)
+                if action is not None:
+                    return action
+                continue
+            self._hand_back(plan, target, reached)
+        return self.follower.remember(Action.TURN_LEFT)
+
+    def _hand_back(self, plan: Plan, target: Target, reached: bool) -> None:
+        if target.kind == EXPLORE:
+            self.strategy.finished(self, plan, reached)
+        elif target.kind == CANDIDATE:
+            self.assist.resolve(self, target)
+        elif target.kind == APPROACH:
+            self.strategy.resolve(self, target, reached)
+        else:  # a goal that cannot be reached from here
+            self.reject(target.cells, 0.0)
+
+    def _stop_or_look(self, target: Target) -> Action | None:
+        """STOP if the goal is in view (or verification is off); else look again, and after three
+        looks without it rule out the goal cells near the robot."""
+        if not self.config.verify_stop or target.source == "truth" or self.goal_in_view():
+            return self.follower.remember(Action.STOP)
+        cell, looks = self._verify
+        looks = looks + 1 if cell == self.cell else 1
+        self._verify = (self.cell, looks)
+        near = target.cells[np.hypot(*(target.cells - np.array(self.cell)).T) <= target.radius_cells + self._cells(0.5)]
+        if looks >= 3 or near.size == 0:
+            self.reject(near if near.size else target.cells)
+            self._verify = ((-1, -1), 0)
+            return None
+        aim = near[np.argmin(np.hypot(*(near - np.array(self.cell)).T))]
+        p = self.obs.pose
+        r, c = self.cell
+        a = action_towards((r, c), p.heading, (float(aim[0]), float(aim[1])), self.sim.agent.turn_deg)
+        return self.follower.remember(Action.TURN_LEFT if a == Action.MOVE_FORWARD else a)
