@@ -13,5 +13,6 @@ COMMAND_MODULES: list[str] = [
     "train",
     "complete",
     "scenes",
+    "navigate",
     "report",
 ]
