@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# How the shipped checkpoint and the oneshot baseline are made, from nothing (2 CPU cores).
+# Each step resumes where it stopped when rerun; see checkpoints/*/MODEL_CARD.md for the numbers.
+set -euo pipefail
+export PATH="$(pwd)/.venv/bin:$PATH"
+
+# 1. Data: 420 procedural houses explored with FBE (500 steps, a snapshot every 25, two views each).
+#    Houses 0-59 split 48 train / 12 val (the held-out houses every number is measured on);
+#    houses 60-419 are all training houses.
+plmd collect --scenes 60 --seed 0 --out runs/data-h60 --augment 2 --workers 2
+plmd collect --scenes 360 --seed 60 --out runs/data-s360 --augment 2 --val-fraction 0 --workers 2
+DATA=runs/data-h60,runs/data-s360
+
+resume() { [ -f "$1/config.json" ] && echo --resume || true; }  # continue a folder's run, or start it
+
+# 2. PLMD: the obstacle network, then the SPADE-conditioned semantic network.
+COMMON=(--data "$DATA" --arch deep --head categorical --t-sampling late --supervision truth
+        --lr 5e-4 --batch-size 8 --default-steps 25 --ckpt-every 500 --val-every 1000)
+OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" --out runs/ckpt/plmd-deep --stage obstacle --steps "${OBSTACLE_STEPS:-8000}" $(resume runs/ckpt/plmd-deep)
+OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" --out runs/ckpt/plmd-deep --stage semantic --steps "${SEMANTIC_STEPS:-8000}" --resume
+
+# 3. The learned baseline, same data and the same number of updates as both PLMD stages together.
+OMP_NUM_THREADS=1 plmd train --variant oneshot "${COMMON[@]}" --out runs/ckpt/oneshot-deep \
+    --steps "$(( ${OBSTACLE_STEPS:-8000} + ${SEMANTIC_STEPS:-8000} ))" $(resume runs/ckpt/oneshot-deep)
+
+# 4. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run.
+plmd evaluate --data runs/data-h60 --checkpoint runs/ckpt/plmd-deep --oneshot runs/ckpt/oneshot-deep \
+    --split val --out runs/eval-default
