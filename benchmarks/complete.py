@@ -52,7 +52,7 @@ def conv_linear_macs(net, *inputs) -> int:
 
 
 def measure(arch: str, resolution: int, steps_list: list[int], device: str, threads: int, repeats: int,
-            variant: str, latency: bool) -> dict:
+            variant: str, latency: bool, head: str = "image", precision: str = "fp32") -> dict:
     import torch
 
     torch.set_num_threads(threads)
@@ -64,13 +64,14 @@ def measure(arch: str, resolution: int, steps_list: list[int], device: str, thre
 
     pal = load_palette("plmd")
     torch.manual_seed(0)
-    model = PlmdModel(ModelConfig(variant=variant, arch=arch, resolution=resolution, T=100), pal).to(device).eval()
+    model = PlmdModel(ModelConfig(variant=variant, arch=arch, resolution=resolution, T=100, head=head), pal).to(device).eval()
     x = torch.rand(1, 3, resolution, resolution, device=device)
     t = torch.tensor([50], device=device)
     macs_main = conv_linear_macs(model.main_net, x, x, t, x if model.has_guide else None)
     macs_guide = conv_linear_macs(model.guide_net, x, x, t) if model.has_guide else 0
     out = {
-        "arch": arch, "variant": variant, "resolution": resolution, "device": device, "threads": threads,
+        "arch": arch, "variant": variant, "head": head, "precision": precision, "resolution": resolution,
+        "device": device, "threads": threads,
         "parameters": {"main": count_parameters(model.main_net),
                        "guide": count_parameters(model.guide_net) if model.has_guide else 0},
         "gmacs_per_step": round((macs_main + macs_guide) / 1e9, 4),
@@ -78,7 +79,7 @@ def measure(arch: str, resolution: int, steps_list: list[int], device: str, thre
         "gflops_per_completion": {str(s): round(2 * s * (macs_main + macs_guide) / 1e9, 2) for s in steps_list},
     }
     if latency:
-        completer = Completer(model, device=device, crop="none")
+        completer = Completer(model, device=device, crop="none", precision=precision)
         _, inp = synthetic_pair(np.random.default_rng(0), pal, SyntheticConfig(resolution=resolution))
         completer.complete_labels(inp, steps=5)  # warm-up (allocator, oneDNN kernels)
         lat = {}
@@ -106,6 +107,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arch", default="small")
     ap.add_argument("--variant", default="plmd")
+    ap.add_argument("--head", default="image", help="image | categorical")
+    ap.add_argument("--precision", default="fp32", help="fp32 | auto (bf16 autocast where the CPU has it)")
     ap.add_argument("--resolutions", default="128,256")
     ap.add_argument("--steps", default="100,50,25")
     ap.add_argument("--device", default="cpu")
@@ -119,7 +122,7 @@ def main() -> None:
     if args.one:
         arch, res, latency = args.one.split(":")
         print(json.dumps(measure(arch, int(res), steps, args.device, args.threads, args.repeats, args.variant,
-                                 latency == "1")))
+                                 latency == "1", args.head, args.precision)))
         return
     runs = [(args.arch, int(r), "1") for r in args.resolutions.split(",")]
     if args.paper_flops and args.arch != "paper":
@@ -131,7 +134,8 @@ def main() -> None:
         print(f"benchmark: {arch} at {res} px{' (FLOPs only)' if latency == '0' else ''} ...", file=sys.stderr)
         proc = subprocess.run([sys.executable, __file__, "--one", f"{arch}:{res}:{latency}", "--steps", args.steps,
                                "--device", args.device, "--threads", str(args.threads), "--repeats", str(args.repeats),
-                               "--variant", args.variant], capture_output=True, text=True, env=env)
+                               "--variant", args.variant, "--head", args.head, "--precision", args.precision],
+                              capture_output=True, text=True, env=env)
         if proc.returncode:
             sys.exit(proc.stderr)
         results.append(json.loads(proc.stdout))

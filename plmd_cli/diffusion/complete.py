@@ -100,9 +100,10 @@ class Completer:
     """A loaded PLMD model that completes label maps in memory."""
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
-                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "fp32"):
-        """`precision` "auto" samples under bf16 autocast where the hardware has it (faster, and
-        the last digits of the chain differ from fp32); fp32, the default, is bit-reproducible."""
+                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "auto"):
+        """`precision` "auto" (default) samples under bf16 autocast where the hardware has it:
+        3.4x faster than fp32 for the deep net on this project's CPU (benchmarks/complete.py), and
+        the numerics the networks were trained in; "fp32" gives the same bytes on every CPU."""
         check_choice("crop", crop, CROPS)
         check_choice("precision", precision, PRECISIONS)
         if not 0 <= crop_margin <= 4:

@@ -77,6 +77,7 @@ class EvaluateConfig:
     steps: int | None = None  # sampling steps (None: the checkpoint's T)
     sampler: str = "sde"
     samples: int = 1  # completions per pair; >1 scores their per-cell vote
+    precision: str = "auto"  # sampling precision (see Completer)
     seed: int = 0
     goals: tuple[str, ...] = OBJECTNAV_GOALS
     hit_radius_m: float = 1.0
@@ -277,10 +278,10 @@ def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int
 # ---- the run -------------------------------------------------------------------------------------
 
 
-def _load_completer(checkpoint: str, ds: Dataset):
+def _load_completer(checkpoint: str, ds: Dataset, cfg: EvaluateConfig):
     from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
 
-    return Completer.load(checkpoint, device="cpu", palette=ds.palette)
+    return Completer.load(checkpoint, device="cpu", palette=ds.palette, precision=cfg.precision)
 
 
 def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completers: dict,
@@ -365,7 +366,7 @@ def evaluate(
                         "measured; pass --metres-per-pixel (or recollect with plmd collect --metres-per-pixel).")
 
     # Load what can fail before the run folder is created, so a failed start leaves nothing behind.
-    completers = {v: _load_completer(cfg.checkpoint_of(v), ds) for v in LEARNED if v in variants}
+    completers = {v: _load_completer(cfg.checkpoint_of(v), ds, cfg) for v in LEARNED if v in variants}
     if "oneshot" in completers and not completers["oneshot"].model.cfg.spec.oneshot:
         raise PlmdError(f"--oneshot {cfg.oneshot} is a '{completers['oneshot'].variant}' checkpoint; "
                         "train the baseline with plmd train --variant oneshot.")

@@ -34,6 +34,7 @@ def register(app: typer.Typer) -> None:
         margin: Annotated[float, typer.Option(help="Content-crop margin, as a fraction of the observed extent per side.")] = 0.25,
         snap: Annotated[bool, typer.Option("--snap", help="Map off-palette input colours to the nearest palette colour.")] = False,
         layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of .npy/.npz inputs: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
+        precision: Annotated[str, typer.Option(help="auto (bf16 where the CPU/GPU has it, fastest) | fp32 (the same bytes on every machine).")] = "auto",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
     ) -> None:
@@ -48,7 +49,8 @@ def register(app: typer.Typer) -> None:
 
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
-        completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin)
+        completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin,
+                                   precision=precision)
         pal = completer.palette
         stages = completer.config.get("training", {}).get("stages", {})
         if not stages.get("semantic", {}).get("done"):

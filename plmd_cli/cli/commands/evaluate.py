@@ -47,6 +47,7 @@ def register(app: typer.Typer) -> None:
         retrieval_pool: Annotated[int, typer.Option("--retrieval-pool", min=1, help="Max TRAIN targets searched by nn baselines.")] = 1000,
         reference: Annotated[str, typer.Option("--reference", help="Score against 'truth' (the scene's true layout, when recorded) or 'target' (the explored map at step F, the paper's ground truth).")] = "truth",
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
+        precision: Annotated[str, typer.Option(help="Sampling precision: auto (bf16 where available) | fp32.")] = "auto",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
     ) -> None:
@@ -68,6 +69,7 @@ def register(app: typer.Typer) -> None:
             steps=steps,
             sampler=sampler,
             samples=samples,
+            precision=precision,
             seed=seed,
             metres_per_pixel=metres_per_pixel,
             retrieval_pool=retrieval_pool,
