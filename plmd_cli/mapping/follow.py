@@ -71,11 +71,16 @@ class Plan:
         g[loc] = True
         return g
 
-    def area_goal(self, cells_full: np.ndarray, radius_cells: float) -> np.ndarray | None:
+    def area_goal(self, cells_full: np.ndarray, radius_cells: float, avoid: np.ndarray | None = None,
+                  escape_cells: int = 5) -> np.ndarray | None:
         """Traversible cells within `radius_cells` of any of `cells_full` ((K, 2) full-grid cells),
-        measured along paths that avoid the known obstacles: a cell behind a wall is not "near" an
-        object however close it is. Falls back to the near cells themselves when none is
-        traversible; None when no cell lies inside the window."""
+        measured along paths through cells that are not known obstacles, so a cell behind a wall
+        is not "near" an object however close it is. The first `escape_cells` around the cells
+        count as passable (an object stands among its own clutter: a tv on its stand, a chair at a
+        table). `avoid` (full grid) removes cells, such as spots already found useless. Falls back
+        to the near cells themselves when none is traversible; None when no cell lies in the window."""
+        from scipy import ndimage
+
         rc = np.asarray(cells_full, dtype=np.int64).reshape(-1, 2) - (self.window.r0, self.window.c0)
         h, w = self.traversible.shape
         inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
@@ -85,9 +90,12 @@ class Plan:
         seed[rc[inside, 0], rc[inside, 1]] = True
         if radius_cells <= 0:
             return seed
-        near = geodesic_distance(~self.obstacle, seed) <= radius_cells
+        ring = ndimage.distance_transform_edt(~seed) <= escape_cells
+        near = geodesic_distance(~self.obstacle | ring, seed) <= radius_cells
+        if avoid is not None:
+            near &= ~self.window.crop(avoid)
         goal = near & self.traversible
-        return goal if goal.any() else near
+        return goal if goal.any() else (near if near.any() else None)
 
 
 class GoalFollower:

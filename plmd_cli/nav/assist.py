@@ -58,7 +58,7 @@ def checkpoint_provenance(config: AssistConfig) -> dict:
 class PlmdAssist:
     def __init__(self, config: AssistConfig, robot, seed: int) -> None:
         self.config = config
-        self.seed = int(seed)
+        self.seed = int(seed)  # small: the Completer multiplies it into torch's 64-bit seed
         self.completed: np.ndarray | None = None  # the last completed label grid (full map)
         self.probabilities: np.ndarray | None = None  # its goal-category probability (H, W)
         self.clusters: list = []  # the last call's ranked GoalCandidates (for pictures)
@@ -88,7 +88,7 @@ class PlmdAssist:
         completer = get_completer(cfg.checkpoint, cfg.device, robot.palette)
         labels = robot.labels()
         (done, probs), = completer.complete_with_probabilities([labels], steps=cfg.steps, samples=cfg.samples,
-                                                              seed=self.seed * 1000 + self.calls)
+                                                              seed=self.seed * 64 + self.calls)
         self.calls += 1
         self.completed = done
         goal_p = probs[robot.goal.index]

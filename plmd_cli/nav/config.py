@@ -69,11 +69,13 @@ class McoConfig:
 class IinConfig:
     """Instance-image matching (ORB + ratio test + colour check + RANSAC homography inliers).
 
-    Thresholds calibrated on training houses 300-303 (benchmarks/navigate.py --calibrate-iin;
-    docs/navigate/README.md): views from near the goal camera give a median of 16 inliers (75th
-    percentile 48), views of other instances of the goal's category a 95th percentile of 8 and a
-    99th of 15. A quarter of the near views see another face of the object and give 0, which is
-    why a weak match rejects only after `weak_views` views at close range.
+    Thresholds calibrated on training houses 300-303 (benchmarks/navigate.py --calibrate-iin, in
+    docs/navigate/iin-calibration.json): views from near the goal camera give a median of 22
+    inliers (75th percentile 56), views of other instances of the goal's category a 95th
+    percentile of 8 and a 99th of 23, hence strong 20 / medium 10 / weak 4, and evidence from two
+    frames before a goal is confirmed (strategies/iin.py). A quarter of the near views see another
+    face of the object and give 4 or fewer, which is why a weak match rejects only after
+    `weak_views` views at close range.
     """
 
     explorer: str = "fbe"  # fbe | prior
@@ -107,7 +109,7 @@ class NavConfig:
     success_distance_m: float = 0.2
     stop_radius_m: float = 0.6  # the agent walks to within this of the mapped goal, then stops
     goal_min_cells: int = 4  # a mapped goal blob smaller than this is not trusted
-    verify_stop: bool = True  # STOP only while the goal category is in view (3 looks, else reject)
+    verify_stop: bool = True  # STOP only after the goal category was in view in 2 of up to 4 looks
     verify_min_pixels: int = 20
     reject_radius_m: float = 0.5  # around goal cells ruled out by a look or a failed approach
     semantics: str = "noisy"  # noisy (the segmentation stand-in) | gt

@@ -62,21 +62,21 @@ def build_team(episode: Episode, scene, config: NavConfig, assist: AssistConfig 
     for robot in robots:
         robot.strategy = make_strategy(config.strategy, robot, team)
         if assist is not None:
-            robot.assist = PlmdAssist(assist, robot, seed=base * 16 + robot.index)
+            robot.assist = PlmdAssist(assist, robot, seed=(base % 1_000_000) * 16 + robot.index)
     return team
 
 
 def run_episode(episode: Episode, config: NavConfig, assist: AssistConfig | None = None, seed: int = 0,
-                scene_dir: str | None = None, video_dir: str | None = None) -> dict:
-    """Navigate one episode; returns its record (one JSONL line of the run)."""
+                scene_dir: str | None = None, video_dir: str | None = None, scene=None) -> dict:
+    """Navigate one episode; returns its record (one JSONL line of the run). `scene`, if given,
+    is used instead of resolving episode.scene_id."""
     t0 = time.perf_counter()
-    scene = load_scene_source(resolve_scene(episode.scene_id, scene_dir))
+    if scene is None:
+        scene = load_scene_source(resolve_scene(episode.scene_id, scene_dir))
     team = build_team(episode, scene, config, assist, seed)
     robots = team.robots
     for r in robots:
         r.reset()
-    goal_xy = robots[0].goal.view_points
-    start_d = [r.sim.geodesic_distance((r.start.x, r.start.y), goal_xy) for r in robots]
     recorder = None
     if video_dir is not None:
         from plmd_cli.nav.video import VideoRecorder
@@ -98,6 +98,18 @@ def run_episode(episode: Episode, config: NavConfig, assist: AssistConfig | None
             recorder.capture(t, "STOP" if stopper is not None else "")
         if stopper is not None:
             break
+    record = measure(episode, team, stopper, t, config, assist is not None)
+    if recorder is not None:
+        record["video"] = recorder.finish()
+    record["wall_s"] = round(time.perf_counter() - t0, 4)
+    return record
+
+
+def measure(episode: Episode, team: Team, stopper, t: int, config: NavConfig, plmd: bool) -> dict:
+    """The episode's record from where the robots are now (see the module docstring)."""
+    robots = team.robots
+    goal_xy = robots[0].goal.view_points
+    start_d = [r.sim.geodesic_distance((r.start.x, r.start.y), goal_xy) for r in robots]
     end_d = [r.sim.geodesic_distance((r.obs.true_pose.x, r.obs.true_pose.y), goal_xy) for r in robots]
     decider = stopper if stopper is not None else robots[int(np.argmin(end_d))]
     i = decider.index
@@ -106,7 +118,7 @@ def run_episode(episode: Episode, config: NavConfig, assist: AssistConfig | None
     shortest = min(start_d)
     record = {
         "episode_id": episode.episode_id, "scene_id": episode.scene_id, "task": episode.task,
-        "strategy": config.strategy, "plmd": assist is not None, "object_category": episode.object_category,
+        "strategy": config.strategy, "plmd": plmd, "object_category": episode.object_category,
         "success": bool(success), "spl": round(spl(success, shortest, walked), 6),
         "soft_spl": round(soft_spl(start_d[i], end_d[i], walked), 6),
         "distance_to_goal": _finite(end_d[i]), "geodesic_distance": _finite(shortest),
@@ -118,16 +130,13 @@ def run_episode(episode: Episode, config: NavConfig, assist: AssistConfig | None
     record["steps_by_kind"] = decider.steps_by_kind
     if len(robots) > 1:
         record["distances_to_goal"] = [_finite(d) for d in end_d]
-    plmd = [r.assist.record() for r in robots if r.assist is not None]
-    record["plmd_s"] = round(sum(p["plmd_s"] for p in plmd), 4)
+    assists = [r.assist.record() for r in robots if r.assist is not None]
+    record["plmd_s"] = round(sum(a["plmd_s"] for a in assists), 4)
     for key in ("plmd_calls", "plmd_skipped", "plmd_candidates"):
-        record[key] = int(sum(p[key] for p in plmd))
+        record[key] = int(sum(a[key] for a in assists))
     strategy = robots[0].strategy
     if hasattr(strategy, "best_inliers"):
         record["iin_best_inliers"] = int(max(r.strategy.best_inliers for r in robots))
-    if recorder is not None:
-        record["video"] = recorder.finish()
-    record["wall_s"] = round(time.perf_counter() - t0, 4)
     return record
 
 

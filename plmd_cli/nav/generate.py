@@ -3,8 +3,8 @@
 Episode i uses scene i mod (number of scenes) and a generator seeded with (seed, i), so the same
 settings give the same file, and the first N episodes of a longer file are the N-episode file.
 Per episode: a goal category drawn among the HM3D goals the scene has (an instance that can be
-seen from navigable floor); IIN also draws one instance and its goal camera (the view point where
-the instance fills most of the frame); then starts drawn on navigable cells whose geodesic
+seen from navigable floor); IIN also draws one instance and its goal camera
+(plmd_cli.nav.goals.choose_goal_camera); then starts drawn on navigable cells whose geodesic
 distance to the goal's view points lies in [min, max] m and from which no goal instance is in
 view at any heading (12 renders, 30 degrees apart). MRON draws K such starts.
 """
@@ -20,7 +20,7 @@ import numpy as np
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.labelmap import load_palette
 from plmd_cli.nav.config import HELD_OUT_HOUSES, HM3D_GOALS, TASKS, TRAINING_HOUSE_SEEDS
-from plmd_cli.nav.episodes import Episode, GoalCamera, image_goal, object_goal
+from plmd_cli.nav.episodes import Episode, image_goal, object_goal
 from plmd_cli.nav.scenes import house_name, load_scene_source, scene_set_id
 from plmd_cli.world.types import Pose, SensorSpec
 
@@ -124,11 +124,10 @@ def _episode(i: int, scene_id: str, scene, spec: EpisodeSpec, palette) -> tuple[
         instances = _goal_instances(scene, palette, name)
         camera = None
         if spec.task == "iin":
-            from plmd_cli.world.goal_image import render_goal_image
+            from plmd_cli.nav.goals import choose_goal_camera
 
             ins = instances[int(rng.integers(len(instances)))]
-            _rgb, pose, params = render_goal_image(scene, ins.id, SensorSpec(), rng)
-            camera = GoalCamera(pose.x, pose.y, pose.heading, pose.elevation)
+            camera = choose_goal_camera(scene, ins.id, rng)
             instances = [ins]
         vps = [(p.x, p.y) for ins in instances for p in ins.view_points]
         field = scene.geodesic_field(vps)

@@ -13,13 +13,11 @@ Calibration (benchmarks/navigate.py --calibrate-iin, training houses): docs/navi
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from plmd_cli.mapping.mapper import camera_points
 from plmd_cli.nav.config import IinConfig
 
 UPSAMPLE = 2
@@ -85,22 +83,3 @@ class GoalMatcher:
         h, w = mask.shape
         rc = np.stack([np.clip(xy[:, 1].astype(np.int64), 0, h - 1), np.clip(xy[:, 0].astype(np.int64), 0, w - 1)], axis=1)
         return Match(int(keep.sum()), len(good), rc)
-
-
-def pixels_to_cells(obs, pixels_rc: np.ndarray, sensor, grid) -> np.ndarray:
-    """Map cells (K, 2) that image pixels (row, col) of an observation land on, through its depth
-    (pixels without a depth reading are dropped). The mapper's own camera model and pose transform."""
-    if len(pixels_rc) == 0:
-        return np.zeros((0, 2), np.int64)
-    depth = np.zeros_like(obs.depth)
-    rr, cc = pixels_rc[:, 0], pixels_rc[:, 1]
-    depth[rr, cc] = obs.depth[rr, cc]
-    pts, _idx = camera_points(depth, sensor, obs.pose.elevation)
-    if len(pts) == 0:
-        return np.zeros((0, 2), np.int64)
-    c, s = math.cos(obs.pose.heading), math.sin(obs.pose.heading)
-    wx = obs.pose.x + pts[:, 0] * c - pts[:, 1] * s
-    wy = obs.pose.y + pts[:, 0] * s + pts[:, 1] * c
-    rows, cols = grid.world_to_cell(wx, wy)
-    ok = grid.in_bounds(rows, cols)
-    return np.unique(np.stack([rows[ok], cols[ok]], axis=1), axis=0)

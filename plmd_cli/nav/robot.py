@@ -7,8 +7,10 @@ Each step the robot takes the first long-term goal that exists, in this order:
 2. PLMD's goal candidate (CANDIDATE: the best cluster core of the completed map);
 3. the strategy's exploration goal (EXPLORE: a frontier).
 The follower walks there. A reached GOAL ends in STOP once the goal category is in view (with
-verify_stop; three looks without it rule those cells out); a reached or unreachable target of the
-other kinds is handed back to whoever set it.
+verify_stop: seen on the goal's cells in two looks; seen as something else twice, the goal is ruled
+out; neither in four looks, the robot tries another spot); an
+unreachable GOAL is ruled out; a reached or unreachable target of the other kinds is handed back
+to whoever set it.
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ from plmd_cli.nav.goals import Goal, scene_category_index
 from plmd_cli.world.types import Action, Observation, Pose
 
 GOAL, APPROACH, CANDIDATE, EXPLORE = "goal", "approach", "candidate", "explore"
+BAD_SPOT_RADIUS_M = 0.4  # around a spot from which the looks did not show the goal
+VERIFY_SIGHTINGS, VERIFY_LOOKS = 2, 4  # STOP after 2 sightings; give the spot up after 4 looks
+VERIFY_SLACK_CELLS = 3  # the goal's pixels may land this far off its mapped cells
 
 
 @dataclass
@@ -64,7 +69,9 @@ class Robot:
         self.grid = scene.grid
         self.mapper = SemanticMapper(scene.grid, palette.n, sim.sensor, category_map, config.mapper)
         self.follower = GoalFollower(scene.grid, sim.agent, config.explore.follow_config(), seed)
-        self.rejected = np.zeros(scene.grid.shape, dtype=bool)  # goal cells ruled out by a look
+        self.rejected = np.zeros(scene.grid.shape, dtype=bool)  # goal cells ruled out
+        self.bad_spots = np.zeros(scene.grid.shape, dtype=bool)  # places the goal could not be seen from
+        self.forgiven_at = -(10**9)  # step of the last second chance (Strategy.exhausted)
         self.goal_semantic = scene_category_index(scene, palette, goal.index)
         self.strategy = None  # set by the strategy factory
         self.assist = None  # a PlmdAssist, or None
@@ -75,7 +82,7 @@ class Robot:
         self.target: Target | None = None
         self.steps_by_kind: dict[str, int] = {}  # what the robot was heading for, step by step
         self._labels: np.ndarray | None = None
-        self._verify: tuple[tuple[int, int], int] = ((-1, -1), 0)  # (agent cell, looks without the goal)
+        self._verify = ((-1, -1), 0, 0, 0)  # (spot, looks, goal sightings, other sightings) before a STOP
 
     # ---- simulation -----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -182,10 +189,11 @@ class Robot:
                 if self.strategy.exhausted(self):
                     continue
                 return self.follower.remember(Action.TURN_LEFT)  # nothing to go to: look around
-            mask = plan.area_goal(target.cells, target.radius_cells)
-            if mask is None:  # outside the window: plan once more with it inside
+            avoid = self.bad_spots if target.kind == GOAL else None
+            mask = plan.area_goal(target.cells, target.radius_cells, avoid)
+            if mask is None and plan.local(tuple(target.cells[0])) is None:  # outside the window: plan it in
                 plan = self.follower.plan(self.obs.pose, obstacle, explored, points + target.points())
-                mask = plan.area_goal(target.cells, target.radius_cells)
+                mask = plan.area_goal(target.cells, target.radius_cells, avoid)
             if mask is not None:
                 action, reached = self.follower.towards(plan, mask)
                 if action is not None:
@@ -210,21 +218,57 @@ class Robot:
         else:  # a goal that cannot be reached from here
             self.reject(target.cells, 0.0)
 
+    def _look_at(self, target: Target) -> tuple[int, int]:
+        """(goal-category pixels, pixels of another category) of the current frame that land on
+        the target's cells (grown by VERIFY_SLACK_CELLS for mapping error). Floor, walls and
+        uncategorised things count as neither: they are around every object."""
+        from scipy import ndimage
+
+        from plmd_cli.nav.projection import frame_cells
+
+        rows, cols, idx = frame_cells(self.obs, self.sim.sensor, self.grid)
+        r0, c0 = target.cells.min(axis=0) - VERIFY_SLACK_CELLS
+        r1, c1 = target.cells.max(axis=0) + VERIFY_SLACK_CELLS + 1
+        box = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+        box[target.cells[:, 0] - r0, target.cells[:, 1] - c0] = True
+        box = ndimage.binary_dilation(box, iterations=VERIFY_SLACK_CELLS)
+        inside = (rows >= r0) & (rows < r1) & (cols >= c0) & (cols < c1)
+        on = np.zeros(rows.shape, dtype=bool)
+        on[inside] = box[rows[inside] - r0, cols[inside] - c0]
+        sem = self.obs.semantic.reshape(-1)[idx[on]]
+        goal = np.isin(sem, self.goal_semantic)
+        return int(goal.sum()), int(((sem >= 0) & ~goal).sum())
+
     def _stop_or_look(self, target: Target) -> Action | None:
-        """STOP if the goal is in view (or verification is off); else look again, and after three
-        looks without it rule out the goal cells near the robot."""
-        if not self.config.verify_stop or target.source == "truth" or self.goal_in_view():
+        """STOP once the goal category has been seen on the goal's cells in two looks from this
+        spot (at once, without verify_stop). One look is not enough: the segmenter mislabels a
+        whole object in about one frame in twelve (a sink as a toilet), and that is how a false
+        goal gets onto the map. Two looks that see the cells as something else rule the goal out
+        (a mislabelling); four looks without either mark this spot as useless (a wall in the way),
+        so the follower tries another side, and the goal is ruled out when no side is left."""
+        if not self.config.verify_stop or target.source == "truth":
             return self.follower.remember(Action.STOP)
-        cell, looks = self._verify
-        looks = looks + 1 if cell == self.cell else 1
-        self._verify = (self.cell, looks)
+        spot, looks, seen, other = self._verify
+        if spot != self.cell:
+            looks, seen, other = 0, 0, 0
+        goal_px, other_px = self._look_at(target)
+        looks += 1
+        seen += int(goal_px >= self.config.verify_min_pixels)
+        other += int(goal_px < self.config.verify_min_pixels and other_px >= 2 * self.config.verify_min_pixels)
+        self._verify = (self.cell, looks, seen, other)
+        if seen >= VERIFY_SIGHTINGS:
+            return self.follower.remember(Action.STOP)
         near = target.cells[np.hypot(*(target.cells - np.array(self.cell)).T) <= target.radius_cells + self._cells(0.5)]
-        if looks >= 3 or near.size == 0:
+        if other >= VERIFY_SIGHTINGS:
             self.reject(near if near.size else target.cells)
-            self._verify = ((-1, -1), 0)
+            self._verify = ((-1, -1), 0, 0, 0)
             return None
+        if looks >= VERIFY_LOOKS or near.size == 0:
+            stamp_disc(self.bad_spots, self.cell, int(round(self._cells(BAD_SPOT_RADIUS_M))))
+            self._verify = ((-1, -1), 0, 0, 0)
+            return None
+        # look again from a slightly different heading: face the goal, or turn a little off it
         aim = near[np.argmin(np.hypot(*(near - np.array(self.cell)).T))]
-        p = self.obs.pose
         r, c = self.cell
-        a = action_towards((r, c), p.heading, (float(aim[0]), float(aim[1])), self.sim.agent.turn_deg)
+        a = action_towards((r, c), self.obs.pose.heading, (float(aim[0]), float(aim[1])), self.sim.agent.turn_deg)
         return self.follower.remember(Action.TURN_LEFT if a == Action.MOVE_FORWARD else a)

@@ -20,6 +20,9 @@ from plmd_cli.mapping.explore import FrontierGoals
 from plmd_cli.nav.robot import EXPLORE, Target
 
 
+FORGIVE_EVERY = 50  # steps between second chances for places ruled out
+
+
 class Strategy:
     name: ClassVar[str] = ""
     summary: ClassVar[str] = ""  # what it is
@@ -55,10 +58,13 @@ class Strategy:
 
     def exhausted(self, robot) -> bool:
         """Nothing is left to go to: give the places ruled out a second chance (True if there
-        were any). A look can be wrong, and turning on the spot until the budget ends is worse."""
-        if not robot.rejected.any():
+        were any), at most every FORGIVE_EVERY steps. A look can be wrong, and turning on the spot
+        until the budget ends is worse."""
+        if robot.steps - robot.forgiven_at < FORGIVE_EVERY or not (robot.rejected.any() or robot.bad_spots.any()):
             return False
+        robot.forgiven_at = robot.steps
         robot.rejected[:] = False
+        robot.bad_spots[:] = False
         return True
 
 

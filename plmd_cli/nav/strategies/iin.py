@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from plmd_cli.nav.matching import GoalMatcher, pixels_to_cells
+from plmd_cli.nav.matching import GoalMatcher
+from plmd_cli.nav.projection import pixels_to_cells
 from plmd_cli.nav.robot import APPROACH, GOAL, Target
 from plmd_cli.nav.strategies.base import Strategy
 
