@@ -109,6 +109,7 @@ class NavConfig:
     success_distance_m: float = 0.2
     stop_radius_m: float = 0.6  # the agent walks to within this of the mapped goal, then stops
     goal_min_cells: int = 4  # a mapped goal blob smaller than this is not trusted
+    goal_max_steps: int = 120  # steps in a row on mapped goals before they are ruled out
     verify_stop: bool = True  # STOP only after the goal category was in view in 2 of up to 4 looks
     verify_min_pixels: int = 20
     reject_radius_m: float = 0.5  # around goal cells ruled out by a look or a failed approach
@@ -128,8 +129,8 @@ class NavConfig:
             _bad(f"--max-steps must be at least 1 (got {self.max_steps}).")
         if self.success_distance_m < 0 or self.stop_radius_m <= 0 or self.reject_radius_m < 0:
             _bad("--success-distance must be >= 0 and the stop radius > 0.")
-        if self.goal_min_cells < 1 or self.verify_min_pixels < 1 or self.video_every < 1:
-            _bad("goal_min_cells, verify_min_pixels and video_every must be at least 1.")
+        if min(self.goal_min_cells, self.goal_max_steps, self.verify_min_pixels, self.video_every) < 1:
+            _bad("goal_min_cells, goal_max_steps, verify_min_pixels and video_every must be at least 1.")
         if self.semantics not in ("noisy", "gt"):
             _bad(f"--semantics must be 'noisy' or 'gt' (got {self.semantics!r}).")
 

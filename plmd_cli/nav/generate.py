@@ -78,7 +78,7 @@ def _scenes(spec: EpisodeSpec) -> list[tuple[str, str]]:
     if not root.is_dir():
         raise PlmdError(f"--scene-dir {root} is not a folder; give a folder of scene files.")
     files = sorted(p for p in root.iterdir() if p.is_file() and p.suffix.lower() in SCENE_SUFFIXES
-                   and not p.name.endswith(".categories.json"))
+                   and not p.name.startswith(".") and not p.name.endswith(".categories.json"))
     if not files:
         raise PlmdError(f"--scene-dir {root} holds no scene files ({', '.join(SCENE_SUFFIXES)}).")
     return [(p.name, str(p)) for p in files]

@@ -7,8 +7,9 @@ Each step the robot takes the first long-term goal that exists, in this order:
 2. PLMD's goal candidate (CANDIDATE: the best cluster core of the completed map);
 3. the strategy's exploration goal (EXPLORE: a frontier).
 The follower walks there. A reached GOAL ends in STOP once the goal category is in view (with
-verify_stop: seen on the goal's cells in two looks; seen as something else twice, the goal is ruled
-out; neither in four looks, the robot tries another spot); an
+verify_stop: the goal's cells next to it seen as the goal in two looks, more often than as
+something else; seen as something else twice, they are ruled out; neither in four looks, the robot
+tries another spot); an
 unreachable GOAL is ruled out; a reached or unreachable target of the other kinds is handed back
 to whoever set it.
 """
@@ -83,6 +84,7 @@ class Robot:
         self.steps_by_kind: dict[str, int] = {}  # what the robot was heading for, step by step
         self._labels: np.ndarray | None = None
         self._verify = ((-1, -1), 0, 0, 0)  # (spot, looks, goal sightings, other sightings) before a STOP
+        self._goal_steps = 0  # consecutive steps spent heading for a GOAL
 
     # ---- simulation -----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -95,6 +97,8 @@ class Robot:
     def step(self, action: Action) -> None:
         self.steps += 1
         kind = self.target.kind if self.target is not None else "none"
+        if kind != GOAL:
+            self._goal_steps = 0
         self.steps_by_kind[kind] = self.steps_by_kind.get(kind, 0) + 1
         if action == Action.STOP:
             self.stopped = True
@@ -189,6 +193,8 @@ class Robot:
                 if self.strategy.exhausted(self):
                     continue
                 return self.follower.remember(Action.TURN_LEFT)  # nothing to go to: look around
+            if target.kind == GOAL and self._chase(target):
+                continue
             avoid = self.bad_spots if target.kind == GOAL else None
             mask = plan.area_goal(target.cells, target.radius_cells, avoid)
             if mask is None and plan.local(tuple(target.cells[0])) is None:  # outside the window: plan it in
@@ -208,6 +214,17 @@ class Robot:
             self._hand_back(plan, target, reached)
         return self.follower.remember(Action.TURN_LEFT)
 
+    def _chase(self, target: Target) -> bool:
+        """Count the steps spent on goals; past goal_max_steps in a row, the goals on the map are
+        ruled out (True): a blob that keeps growing from fresh mislabellings is never settled by
+        looking at it one spot at a time."""
+        self._goal_steps += 1
+        if self._goal_steps <= self.config.goal_max_steps:
+            return False
+        self.reject(target.cells)
+        self._goal_steps = 0
+        return True
+
     def _hand_back(self, plan: Plan, target: Target, reached: bool) -> None:
         if target.kind == EXPLORE:
             self.strategy.finished(self, plan, reached)
@@ -218,19 +235,19 @@ class Robot:
         else:  # a goal that cannot be reached from here
             self.reject(target.cells, 0.0)
 
-    def _look_at(self, target: Target) -> tuple[int, int]:
+    def _look_at(self, cells: np.ndarray) -> tuple[int, int]:
         """(goal-category pixels, pixels of another category) of the current frame that land on
-        the target's cells (grown by VERIFY_SLACK_CELLS for mapping error). Floor, walls and
-        uncategorised things count as neither: they are around every object."""
+        `cells` (grown by VERIFY_SLACK_CELLS for mapping error). Floor, walls and uncategorised
+        things count as neither: they are around every object."""
         from scipy import ndimage
 
         from plmd_cli.nav.projection import frame_cells
 
         rows, cols, idx = frame_cells(self.obs, self.sim.sensor, self.grid)
-        r0, c0 = target.cells.min(axis=0) - VERIFY_SLACK_CELLS
-        r1, c1 = target.cells.max(axis=0) + VERIFY_SLACK_CELLS + 1
+        r0, c0 = cells.min(axis=0) - VERIFY_SLACK_CELLS
+        r1, c1 = cells.max(axis=0) + VERIFY_SLACK_CELLS + 1
         box = np.zeros((r1 - r0, c1 - c0), dtype=bool)
-        box[target.cells[:, 0] - r0, target.cells[:, 1] - c0] = True
+        box[cells[:, 0] - r0, cells[:, 1] - c0] = True
         box = ndimage.binary_dilation(box, iterations=VERIFY_SLACK_CELLS)
         inside = (rows >= r0) & (rows < r1) & (cols >= c0) & (cols < c1)
         on = np.zeros(rows.shape, dtype=bool)
@@ -240,25 +257,27 @@ class Robot:
         return int(goal.sum()), int(((sem >= 0) & ~goal).sum())
 
     def _stop_or_look(self, target: Target) -> Action | None:
-        """STOP once the goal category has been seen on the goal's cells in two looks from this
-        spot (at once, without verify_stop). One look is not enough: the segmenter mislabels a
-        whole object in about one frame in twelve (a sink as a toilet), and that is how a false
-        goal gets onto the map. Two looks that see the cells as something else rule the goal out
-        (a mislabelling); four looks without either mark this spot as useless (a wall in the way),
-        so the follower tries another side, and the goal is ruled out when no side is left."""
+        """STOP once the goal's cells next to the robot have been seen as the goal category in two
+        looks from this spot, more than as anything else (at once, without verify_stop). One look
+        is not enough: the segmenter mislabels a whole object in about one frame in twelve (a sink
+        as a toilet, a chair of a dining set as a sofa), and that is how a false goal gets onto the
+        map. Two looks that see the cells as something else rule them out (a mislabelling); four
+        looks without either mark this spot as useless (a wall in the way), so the follower tries
+        another side, and the goal is ruled out when no side is left."""
         if not self.config.verify_stop or target.source == "truth":
             return self.follower.remember(Action.STOP)
+        near = target.cells[np.hypot(*(target.cells - np.array(self.cell)).T) <= target.radius_cells + self._cells(0.5)]
         spot, looks, seen, other = self._verify
         if spot != self.cell:
             looks, seen, other = 0, 0, 0
-        goal_px, other_px = self._look_at(target)
+        goal_px, other_px = self._look_at(near) if near.size else (0, 0)
+        least = self.config.verify_min_pixels
         looks += 1
-        seen += int(goal_px >= self.config.verify_min_pixels)
-        other += int(goal_px < self.config.verify_min_pixels and other_px >= 2 * self.config.verify_min_pixels)
+        seen += int(goal_px >= least and goal_px >= other_px)
+        other += int(other_px >= 2 * least and other_px > goal_px)
         self._verify = (self.cell, looks, seen, other)
-        if seen >= VERIFY_SIGHTINGS:
+        if seen >= VERIFY_SIGHTINGS and seen > other:
             return self.follower.remember(Action.STOP)
-        near = target.cells[np.hypot(*(target.cells - np.array(self.cell)).T) <= target.radius_cells + self._cells(0.5)]
         if other >= VERIFY_SIGHTINGS:
             self.reject(near if near.size else target.cells)
             self._verify = ((-1, -1), 0, 0, 0)

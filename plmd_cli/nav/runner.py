@@ -3,7 +3,8 @@
 - run.json (format "plmd-navigation", version 1): what made the numbers (task, strategy, the
   PLMD block with the checkpoint's weights hash, the episodes file and its sha256, the scene set,
   seed, command, resolved config, plmd version, machine, device). Written before the first
-  episode; a rerun in the same folder must have the same settings, or it is refused.
+  episode; once episodes are recorded, a rerun in the same folder must have the same settings,
+  or it is refused.
 - episodes.jsonl: one record per finished episode, appended (and fsynced) as episodes finish. A
   rerun skips the episodes already there, so a killed run resumes where it stopped; a torn last
   line from a kill is cut off first.
@@ -136,14 +137,17 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
     mine = shard(everything, *spec.shard) if spec.shard else everything
     doc = run_document(spec, ep_path, scene_set, len(mine))
     run_json = folder / "run.json"
-    if run_json.is_file():
-        old = json.loads(run_json.read_text())
-        if not _same_run(old, doc):
-            raise PlmdError(f"{folder} holds a navigation run with other settings; use another --out, or delete it to start over.")
-    atomic_write_json(run_json, doc)
     records_path = folder / RECORDS_NAME
     repair_records(records_path)
     records = read_jsonl(records_path)
+    if run_json.is_file() and records:  # a run that has recorded nothing yet may be restarted with other settings
+        try:
+            old = json.loads(run_json.read_text())
+        except ValueError:
+            old = {}
+        if not _same_run(old, doc):
+            raise PlmdError(f"{folder} holds a navigation run with other settings; use another --out, or delete it to start over.")
+    atomic_write_json(run_json, doc)
     done = {r["episode_id"] for r in records}
     todo = [e for e in mine if e.episode_id not in done]
     wanted_video = set(spec.video)

@@ -45,7 +45,7 @@ def resolve_scene(scene_id: str, scene_dir: str | Path | None) -> str:
             return str(cand)
     stem = _stem(scene_id)
     matches = sorted(p for p in root.rglob(f"{stem}.*") if p.is_file() and p.suffix.lower() in SCENE_SUFFIXES
-                     and _stem(p.name) == stem and not p.name.endswith(".categories.json"))
+                     and _stem(p.name) == stem and not p.name.startswith(".") and not p.name.endswith(".categories.json"))
     if matches:
         return str(matches[0])
     m = _HOUSE.match(scene_id)

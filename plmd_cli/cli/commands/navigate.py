@@ -58,7 +58,7 @@ def _table(result: dict) -> None:
     method = result["strategy"] + (" + PLMD" if result["plmd"] else "")
     t = Table(title=f"{result['task'].upper()} on {result['scene_set']} ({s['episodes']} episodes)", title_justify="left")
     for col in ("Method", "SR", "SPL", "SoftSPL", "DTG (m)", "steps", "s / episode", "PLMD share"):
-        t.add_column(col, justify="left" if col == "Method" else "right")
+        t.add_column(col, justify="left" if col == "Method" else "right", no_wrap=True)
 
     def f(v, fmt="{:.3f}"):
         return "-" if v is None else fmt.format(v)
@@ -150,7 +150,7 @@ def register(app: typer.Typer) -> None:
         name = f"nav-{task}-{strategy}" + ("-plmd" if assist else "")
         spec = RunSpec(out=str(out or Path("runs") / name), config=config, assist=assist,
                        episodes_file=str(episodes) if episodes is not None else None, generate=gen,
-                       scene_dir=str(scene_dir) if (scene_dir is not None and episodes is not None) else None,
+                       scene_dir=str(scene_dir) if scene_dir is not None else None,
                        limit=num_episodes if episodes is not None else None, seed=seed, shard=run_shard,
                        video=tuple(v.strip() for v in video_episodes.split(",")) if video_episodes else ())
         if episodes_only:
