@@ -136,3 +136,10 @@ def test_list_says_what_each_strategy_is_and_is_not(cli):
     items = {s["name"]: s for s in json.loads(out)["strategies"]}
     assert code == 0 and set(items) == {"fbe", "prior", "mcoconav", "iin", "oracle-map"}
     assert all(s["summary"] and s["limits"] for s in items.values()) and items["mcoconav"]["tasks"] == ["mron"]
+
+
+def test_two_workers_give_the_same_records(reference, house_dir, episodes_file, tmp_path):
+    ref_out, _ = reference
+    r = run_cli("navigate", "--episodes", episodes_file, *_args(house_dir), "--out", tmp_path / "w2", "--workers", "2")
+    assert r.returncode == 0, r.stderr
+    assert _strip(read_jsonl(tmp_path / "w2" / "episodes.jsonl")) == _strip(read_jsonl(ref_out / "episodes.jsonl"))
