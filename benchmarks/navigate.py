@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from plmd_cli.nav.config import AssistConfig, NavConfig  # noqa: E402
+from plmd_cli.nav.config import AssistConfig, NavConfig
 
 
 def _houses(text: str) -> tuple[int, ...]:
@@ -111,10 +111,10 @@ def calibrate_iin(args) -> dict:
             k = scene.categories.index(cat)
             for ins in instances:
                 cam = choose_goal_camera(scene, ins.id, rng)
-                image, depth, sem, inst = render(scene, cam.pose)
+                image, _depth, sem, inst = render(scene, cam.pose)
                 matcher = GoalMatcher(image, seg.apply(sem, inst, scene, rng) == k, cfg)
 
-                def score(pose, key):
+                def score(pose, key, scene=scene, matcher=matcher, k=k):
                     rgb, d, s, i = render(scene, pose)
                     scores[key].append(matcher.match(rgb, (seg.apply(s, i, scene, rng) == k) & (d > 0)).inliers)
 

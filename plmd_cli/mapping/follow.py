@@ -22,7 +22,14 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.grid import GridSpec
-from plmd_cli.mapping.planner import FMMPlanner, PlannerConfig, Window, action_towards, geodesic_distance, known_window
+from plmd_cli.mapping.planner import (
+    FMMPlanner,
+    PlannerConfig,
+    Window,
+    action_towards,
+    geodesic_distance,
+    known_window,
+)
 from plmd_cli.world.types import Action, AgentSpec, Observation, Pose
 
 

@@ -38,7 +38,9 @@ def get_completer(checkpoint: str, device: str = "cpu", palette=None):
     """The Completer of a checkpoint, loaded at most once per process."""
     key = (str(Path(checkpoint).resolve()), device)
     if key not in _COMPLETERS:
-        from plmd_cli.diffusion.complete import Completer  # imports torch: the one place nav/ needs it
+        from plmd_cli.diffusion.complete import (
+            Completer,  # imports torch: the one place nav/ needs it
+        )
 
         _COMPLETERS[key] = Completer.load(checkpoint, device=device, palette=palette)
     return _COMPLETERS[key]

@@ -26,7 +26,13 @@ from pathlib import Path
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes
-from plmd_cli.world.habitat_adapter import habitat_position, habitat_rotation, plmd_heading, plmd_orientation, plmd_xy
+from plmd_cli.world.habitat_adapter import (
+    habitat_position,
+    habitat_rotation,
+    plmd_heading,
+    plmd_orientation,
+    plmd_xy,
+)
 from plmd_cli.world.types import Pose
 
 EPISODES_FORMAT = "plmd-episodes"

@@ -55,7 +55,7 @@ def components(mask: np.ndarray, min_cells: int) -> np.ndarray:
 
     if not mask.any():
         return mask
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    lab, _n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
     sizes = np.bincount(lab.ravel())
     sizes[0] = 0
     return sizes[lab] >= min_cells
@@ -97,8 +97,7 @@ class Robot:
     def step(self, action: Action) -> None:
         self.steps += 1
         kind = self.target.kind if self.target is not None else "none"
-        if kind != GOAL:
-            self._goal_steps = 0
+        self._goal_steps = self._goal_steps + 1 if kind == GOAL else 0
         self.steps_by_kind[kind] = self.steps_by_kind.get(kind, 0) + 1
         if action == Action.STOP:
             self.stopped = True
@@ -157,11 +156,6 @@ class Robot:
     def _cells(self, metres: float) -> float:
         return metres / self.grid.metres_per_pixel
 
-    def goal_in_view(self) -> bool:
-        obs = self.obs
-        seen = np.isin(obs.semantic, self.goal_semantic) & (obs.depth > 0)
-        return int(seen.sum()) >= self.config.verify_min_pixels
-
     # ---- one decision ------------------------------------------------------------------------------
     def act(self, t: int) -> Action:
         self.strategy.observe(self, self.obs, t)
@@ -215,11 +209,10 @@ class Robot:
         return self.follower.remember(Action.TURN_LEFT)
 
     def _chase(self, target: Target) -> bool:
-        """Count the steps spent on goals; past goal_max_steps in a row, the goals on the map are
-        ruled out (True): a blob that keeps growing from fresh mislabellings is never settled by
-        looking at it one spot at a time."""
-        self._goal_steps += 1
-        if self._goal_steps <= self.config.goal_max_steps:
+        """Past goal_max_steps in a row spent on goals, the goals on the map are ruled out (True):
+        a blob that keeps growing from fresh mislabellings is never settled by looking at it one
+        spot at a time."""
+        if self._goal_steps < self.config.goal_max_steps:
             return False
         self.reject(target.cells)
         self._goal_steps = 0

@@ -26,7 +26,7 @@ from typing import Callable
 
 from plmd_cli import __version__
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.core.io import atomic_write_json, append_jsonl, read_jsonl, sha256_file
+from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl, sha256_file
 from plmd_cli.nav.config import AssistConfig, NavConfig
 from plmd_cli.nav.episodes import Episode, load_episodes, save_episodes, shard
 from plmd_cli.nav.generate import EpisodeSpec, generate_episodes
@@ -114,7 +114,7 @@ def run_document(spec: RunSpec, episodes_path: Path, scene_set: str, num_episode
 
 
 def _same_run(old: dict, new: dict) -> bool:
-    strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}  # noqa: E731
+    strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}
     return json.dumps(strip(old), sort_keys=True, default=str) == json.dumps(strip(new), sort_keys=True, default=str)
 
 

@@ -36,7 +36,7 @@ class VideoRecorder:
         self.robots = robots
         self.title = title
         self.box = _bounds(robots[0].scene)
-        r0, r1, c0, c1 = self.box
+        r0, r1, _c0, _c1 = self.box
         self.scale = VIEW_H / (r1 - r0)
         self.truth = robots[0].scene.topdown_labels(robots[0].palette)
         self.frames: list[Image.Image] = []

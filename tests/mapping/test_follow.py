@@ -84,8 +84,8 @@ def test_follower_reports_an_unreachable_goal():
 
 
 def test_three_bumps_start_a_seeded_turn_away():
-    from tests.mapping.test_explore import GRID as G
     from plmd_cli.world.types import Observation
+    from tests.mapping.test_explore import GRID as G
 
     f = GoalFollower(G, config=FollowConfig(bumps_before_recovery=2), seed=3)
     obs = Observation(np.zeros((1, 1, 3), np.uint8), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)),

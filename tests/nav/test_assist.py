@@ -9,7 +9,6 @@ import pytest
 
 from plmd_cli.nav.config import AssistConfig, NavConfig
 from plmd_cli.nav.episode import run_episode
-
 from tests.nav.worlds import episode, room_scene
 
 

@@ -116,6 +116,7 @@ def test_other_settings_in_the_same_folder_are_refused(reference, house_dir, epi
     (["--shard", "2/2"], "--shard"),
     (["--houses", "1-3"], "training houses"),
     (["--diffuse", "100", "--plmd"], "--diffuse must look like"),
+    (["--plmd", "--diffuse-steps", "500"], "exceeds the checkpoint's T"),
 ])
 def test_bad_arguments_exit_1_with_one_sentence(cli, tmp_path, args, needle):
     code, _, err = cli("navigate", "--num-episodes", "1", "--out", tmp_path / "o", *args)

@@ -7,7 +7,13 @@ import math
 import pytest
 
 from plmd_cli.core.errors import PlmdError
-from plmd_cli.nav.episodes import Episode, GoalCamera, load_episodes, save_episodes, shard
+from plmd_cli.nav.episodes import (
+    Episode,
+    GoalCamera,
+    load_episodes,
+    save_episodes,
+    shard,
+)
 from plmd_cli.world.habitat_adapter import habitat_rotation, plmd_orientation
 from plmd_cli.world.types import Pose
 

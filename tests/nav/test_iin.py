@@ -3,7 +3,6 @@ strategy finds the pictured chair, not its twin."""
 
 import math
 
-import numpy as np
 import pytest
 
 from plmd_cli.labelmap import load_palette
@@ -13,7 +12,6 @@ from plmd_cli.nav.goals import resolve_goal
 from plmd_cli.nav.matching import GoalMatcher
 from plmd_cli.world.embedded import render
 from plmd_cli.world.types import Pose
-
 from tests.nav.worlds import episode, room_scene
 
 

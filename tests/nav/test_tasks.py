@@ -8,7 +8,6 @@ import pytest
 from plmd_cli.nav.config import NavConfig
 from plmd_cli.nav.episode import build_team, measure, run_episode
 from plmd_cli.world.types import Action
-
 from tests.nav.worlds import episode, room_scene
 
 GT = dict(semantics="gt", max_steps=150)

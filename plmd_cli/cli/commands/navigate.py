@@ -134,7 +134,11 @@ def register(app: typer.Typer) -> None:
                                   weights=(w.density, w.size, w.distance), device=device)
             from plmd_cli.diffusion.checkpoint import read_checkpoint_config
 
-            read_checkpoint_config(ckpt)  # a missing or broken checkpoint fails now, not at step 100
+            # a missing or broken checkpoint, or too many steps for it, fails now, not at step 100
+            model_T = (read_checkpoint_config(ckpt).get("model") or {}).get("T")
+            if diffuse_steps is not None and isinstance(model_T, int) and diffuse_steps > model_T:
+                raise PlmdError(f"--diffuse-steps {diffuse_steps} exceeds the checkpoint's T = {model_T} ({ckpt}); "
+                                f"use at most {model_T}.")
         elif no_clustering or image_replacement:
             raise PlmdError("--no-clustering and --image-replacement are PLMD ablations; add --plmd.")
         if episodes is not None and (houses != "5000-5019" or episodes_only):

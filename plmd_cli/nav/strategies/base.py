@@ -19,7 +19,6 @@ import numpy as np
 from plmd_cli.mapping.explore import FrontierGoals
 from plmd_cli.nav.robot import EXPLORE, Target
 
-
 FORGIVE_EVERY = 50  # steps between second chances for places ruled out
 
 
