@@ -25,6 +25,8 @@ from rich.progress import (
 )
 
 console = Console(stderr=True, highlight=False)
+if not console.is_terminal:  # a log file or a pipe: tables at their natural width, not cut at 80 columns
+    console.width = max(console.width, 160)
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
 SeedOpt = Annotated[int, typer.Option("--seed", help="Random seed; the same seed gives the same bytes.")]
