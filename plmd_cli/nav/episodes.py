@@ -33,7 +33,7 @@ from plmd_cli.world.habitat_adapter import (
     plmd_orientation,
     plmd_xy,
 )
-from plmd_cli.world.types import Pose
+from plmd_cli.world.types import Pose, SensorSpec
 
 EPISODES_FORMAT = "plmd-episodes"
 
@@ -103,7 +103,7 @@ def episode_to_habitat(ep: Episode) -> dict:
 
 def image_goal(cam: GoalCamera) -> dict:
     """habitat's InstanceImageParameters of a goal camera (the pitch is in the rotation)."""
-    return {"position": [_r(v) for v in habitat_position(cam.x, cam.y, 0.88)],
+    return {"position": [_r(v) for v in habitat_position(cam.x, cam.y, SensorSpec().camera_height_m)],
             "rotation": [_r(v, 7) for v in habitat_rotation(cam.heading, cam.elevation)],
             "hfov": cam.hfov_deg, "image_dimensions": [cam.height, cam.width],
             "frame_coverage": None, "object_coverage": None}

@@ -113,3 +113,20 @@ def test_generated_episodes_are_held_out_bounded_and_stable():
         assert ep.scene_id == "house-005000" and 1.0 <= ep.geodesic_distance <= 30.0
         assert ep.object_category in ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
         assert f"house-005000_{ep.object_category}" in goals
+
+
+def test_scene_ids_resolve_like_habitat_paths(tmp_path):
+    from plmd_cli.nav.scenes import resolve_scene, scene_set_id
+
+    (tmp_path / "TEEsavR23oF.glb").write_bytes(b"")
+    (tmp_path / "home1.json").write_text("{}")
+    (tmp_path / ".scenes-config.json").write_text("{}")
+    assert resolve_scene("hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb", tmp_path) == str(tmp_path / "TEEsavR23oF.glb")
+    assert resolve_scene("home1.json", tmp_path) == str(tmp_path / "home1.json")
+    assert resolve_scene("house-005003", None) == "procedural:5003"
+    with pytest.raises(PlmdError, match="has no scene file under --scene-dir"):
+        resolve_scene("elsewhere/unknown.glb", tmp_path)
+    with pytest.raises(PlmdError, match="pass --scene-dir"):
+        resolve_scene("unknown.glb", None)
+    assert scene_set_id(house_seeds=range(5000, 5020)) == "houses:5000-5019"
+    assert scene_set_id(scene_ids=["house-005001", "house-005000"]) == "houses:5000-5001"
