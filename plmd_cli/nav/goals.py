@@ -60,7 +60,7 @@ def resolve_goal(episode: Episode, scene, palette: Palette, segmentation=None, s
     vps = np.array([[p.x, p.y] for i in instances for p in i.view_points], dtype=np.float64)
     rows, cols = [], []
     for i in instances:
-        r, c = scene._footprint_cells(i.id)
+        r, c = scene.footprint_cells(i.id)
         rows.append(r)
         cols.append(c)
     goal = Goal(episode.object_category, palette.categories[k], k, [i.id for i in instances], vps,
@@ -70,35 +70,12 @@ def resolve_goal(episode: Episode, scene, palette: Palette, segmentation=None, s
     return goal
 
 
-MIN_GOAL_CAMERA_GAP_M = 0.6  # the goal camera stands at least this far from the object's box
-
-
 def choose_goal_camera(scene, instance_id: int, rng: np.random.Generator, candidates: int = 8,
                        sensor: SensorSpec = SensorSpec()) -> GoalCamera:
-    """The goal camera of an IIN episode: of up to `candidates` random view points standing at
-    least MIN_GOAL_CAMERA_GAP_M from the object, the one where the object covers the most pixels
-    with a depth reading.
+    """The goal camera of an IIN episode (plmd_cli.world.goal_image.choose_goal_view)."""
+    from plmd_cli.world.goal_image import choose_goal_view
 
-    Not plmd_cli.world.goal_image.render_goal_image, which maximises covered pixels over all view
-    points and so picks close-ups from 0.2 m, nearer than the depth camera's 0.5 m minimum, that
-    no view from the agent's approach resembles (habitat's IIN goal images are framed from afar)."""
-    from plmd_cli.world.embedded import render
-
-    ins = scene.instance(instance_id)
-    half = max(ins.size[0], ins.size[1]) / 2
-    far = [p for p in ins.view_points
-           if np.hypot(p.x - ins.center_xy[0], p.y - ins.center_xy[1]) >= half + MIN_GOAL_CAMERA_GAP_M]
-    pool = far or ins.view_points
-    if not pool:
-        raise PlmdError(f"instance {instance_id} ({ins.category}) of scene {scene.name!r} has no view point; "
-                        "pick an instance with view points.")
-    picks = sorted(int(i) for i in rng.choice(len(pool), size=min(candidates, len(pool)), replace=False))
-    best, best_px = pool[picks[0]], -1
-    for k in picks:
-        _rgb, depth, _sem, inst = render(scene, pool[k], sensor)
-        px = int(((inst == ins.id) & (depth > 0)).sum())
-        if px > best_px:
-            best, best_px = pool[k], px
+    best, _rgb, _visible = choose_goal_view(scene, instance_id, rng, candidates, sensor)
     return GoalCamera(best.x, best.y, best.heading, best.elevation, sensor.hfov_deg, sensor.width, sensor.height)
 
 

@@ -169,7 +169,7 @@ class EmbeddedSimulator:
     # -- protocol
     def reset(self, scene: Scene, start: Pose) -> Observation:
         if start.x != start.x or not scene.is_navigable(start.x, start.y):
-            cell = scene._nearest_navigable_cell(start.x, start.y, max_cells=5)
+            cell = scene.nearest_navigable_cell(start.x, start.y, max_cells=5)
             if cell is None:
                 raise PlmdError(f"start pose ({start.x:.2f}, {start.y:.2f}) is not on navigable floor of scene {scene.name!r}; use scene.sample_start(rng).")
             x, y = scene.grid.cell_to_world(*cell)
@@ -226,7 +226,7 @@ class EmbeddedSimulator:
         targets = np.atleast_2d(np.asarray(b_xy, dtype=np.float64))
         if targets.size == 0:
             return math.inf
-        start = self.scene._nearest_navigable_cell(float(a_xy[0]), float(a_xy[1]))
+        start = self.scene.nearest_navigable_cell(float(a_xy[0]), float(a_xy[1]))
         if start is None:
             return math.inf
         return float(self.scene.geodesic_field(targets[:, :2])[start])

@@ -221,7 +221,8 @@ def _walls_and_doors(rooms: list[Room], rng: np.random.Generator, wall_height: f
     # Spanning tree (Prim) from the living room over shared walls long enough for a door.
     # Bathrooms and bedrooms are leaves where possible: nobody walks through a bathroom.
     private = {"bathroom", "bedroom", "office"}
-    tree, visited = [], {0 if rooms[0].type == "living room" else next(i for i, r in enumerate(rooms) if r.type == "living room")}
+    # (A house too small for a living room grows from its first room.)
+    tree, visited = [], {next((i for i, r in enumerate(rooms) if r.type == "living room"), 0)}
     while len(visited) < n:
         best = None
         for (i, j), s in shared.items():

@@ -273,7 +273,7 @@ class Scene:
         r, c = self.grid.world_to_cell(x, y)
         return bool(self.grid.in_bounds(r, c) and self.navigable[r, c])
 
-    def _nearest_navigable_cell(self, x: float, y: float, max_cells: int = 3):
+    def nearest_navigable_cell(self, x: float, y: float, max_cells: int = 3):
         r, c = self.grid.world_to_cell(x, y)
         if self.grid.in_bounds(r, c) and self.navigable[r, c]:
             return r, c
@@ -292,7 +292,7 @@ class Scene:
         """(H, W) float64 geodesic metres to the nearest of `targets_xy` over navigable cells (inf elsewhere)."""
         import skfmm
 
-        cells = [self._nearest_navigable_cell(float(x), float(y)) for x, y in np.atleast_2d(np.asarray(targets_xy, float))]
+        cells = [self.nearest_navigable_cell(float(x), float(y)) for x, y in np.atleast_2d(np.asarray(targets_xy, float))]
         cells = [c for c in cells if c is not None]
         key = tuple(sorted(set(cells)))
         if key in self._fmm_cache:
@@ -317,7 +317,7 @@ class Scene:
 
     def geodesic_distance(self, a_xy, b_xy) -> float:
         """Shortest-path metres between two points on the navigable grid; inf if unreachable."""
-        start = self._nearest_navigable_cell(float(a_xy[0]), float(a_xy[1]))
+        start = self.nearest_navigable_cell(float(a_xy[0]), float(a_xy[1]))
         if start is None:
             return math.inf
         d = self.geodesic_field([b_xy])[start]
@@ -354,7 +354,7 @@ class Scene:
             ins.view_points = []
             if ins.category is None or ins.id not in self._inst_points:
                 continue
-            fr, fc = self._footprint_cells(ins.id)
+            fr, fc = self.footprint_cells(ins.id)
             if len(fr) == 0:
                 continue
             r0, r1 = max(fr.min() - pad, 0), min(fr.max() + pad + 1, g.height)
@@ -395,6 +395,6 @@ class Scene:
             good = any_ok & (np.abs(p - elev) <= half_vfov * 0.9)
             ins.view_points = [Pose(float(xs[k]), float(ys[k]), float(heading[k]), float(elev[k])) for k in np.nonzero(good)[0]]
 
-    def _footprint_cells(self, instance_id: int):
+    def footprint_cells(self, instance_id: int):
         """Grid cells that any part of the instance covers."""
         return self._footprints.get(int(instance_id), (np.zeros(0, np.int64), np.zeros(0, np.int64)))
