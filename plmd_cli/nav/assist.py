@@ -51,8 +51,10 @@ def checkpoint_provenance(config: AssistConfig) -> dict:
     from plmd_cli.diffusion.checkpoint import checkpoint_identity
 
     ident = checkpoint_identity(config.checkpoint)
+    model = ident["model"]
+    steps = config.steps or model.get("default_steps") or model.get("T")  # what the completer will run
     return {"checkpoint": str(config.checkpoint), "checkpoint_sha256": ident["checkpoint_sha256"],
-            "model": ident["model"], "diffuse": list(config.diffuse), "steps": config.steps,
+            "model": model, "diffuse": list(config.diffuse), "steps": steps,
             "samples": config.samples, "clustering": config.clustering,
             "image_replacement": config.image_replacement, "weights": list(config.weights)}
 

@@ -144,7 +144,7 @@ class AssistConfig:
 
     checkpoint: str
     diffuse: tuple[int, int] = (100, 50)  # global steps: first completion, then every
-    steps: int | None = 100  # reverse-SDE sampling steps T (None: the checkpoint's T)
+    steps: int | None = None  # reverse sampling steps (None: the checkpoint's default steps, else its T)
     samples: int = 1
     clustering: bool = True  # False: every predicted goal pixel is a goal (no HDBSCAN)
     image_replacement: bool = False  # the base strategy reads the completed map wherever its own is unknown

@@ -52,6 +52,12 @@ class ModelId:
     sha256: str | None
     path: str | None
     mark: str = ""  # "" | MARK_RECORDED | MARK_CHANGED
+    default_steps: int | None = None  # the checkpoint's sampling steps when none are asked for (None: T)
+
+    @property
+    def usual_steps(self) -> int | None:
+        """The sampling steps the model is normally run with: its default_steps, else T."""
+        return self.default_steps or self.T
 
 
 @dataclass(frozen=True)
@@ -170,7 +176,8 @@ def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None,
             except PlmdError:
                 break  # an unreadable folder is as good as a missing one
             model = ident["model"]
-            folder = ModelId(model.get("variant"), model.get("fusion"), model.get("T"), ident["checkpoint_sha256"], path)
+            folder = ModelId(model.get("variant"), model.get("fusion"), model.get("T"), ident["checkpoint_sha256"], path,
+                             default_steps=model.get("default_steps") or None)
             if sha and ident["checkpoint_sha256"] and sha != ident["checkpoint_sha256"]:
                 return replace(from_record if from_record.variant else replace(folder, sha256=sha), mark=MARK_CHANGED)
             return folder if folder.sha256 else replace(folder, sha256=sha)

@@ -34,7 +34,7 @@ def assist_matches(a, spec: AssistSpec | None) -> bool:
     m = a.model
     if not spec.model.matches(m.variant, m.fusion, m.T):
         return False
-    steps_ok = a.steps in (None, m.T) if spec.steps is None else (a.steps or m.T) == spec.steps
+    steps_ok = a.steps in (None, m.usual_steps) if spec.steps is None else (a.steps or m.usual_steps) == spec.steps
     return (steps_ok and (a.diffuse or DEFAULT_DIFFUSE) == tuple(spec.diffuse)
             and a.clustering == spec.clustering and a.image_replacement == spec.image_replacement
             and a.samples == spec.samples
@@ -215,7 +215,7 @@ class Context:
         def rank(r: EvalRun):
             m = r.models.get("plmd")
             pinned = m is not None and m.sha256 == self.default_sha and model == self.default_model
-            faithful = m is None or r.steps in (None, m.T)
+            faithful = m is None or r.steps in (None, m.usual_steps)
             return (r is not anchor, not pinned, not faithful, -r.pairs, r.rel)
 
         return min(cands, key=rank)

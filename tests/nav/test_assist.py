@@ -75,7 +75,7 @@ def test_run_json_names_the_checkpoint_and_its_weights(tiny_checkpoint, tmp_path
     cfg = AssistConfig(checkpoint=str(tiny_checkpoint))
     doc = run_document(RunSpec(out=str(tmp_path / "r"), config=NavConfig(), assist=cfg), path, "x", 1)
     sha = json.loads((tiny_checkpoint / "config.json").read_text())["files"]["model.safetensors"]
-    assert doc["plmd"]["checkpoint_sha256"] == sha and doc["plmd"]["diffuse"] == [100, 50] and doc["plmd"]["steps"] == 100
+    assert doc["plmd"]["checkpoint_sha256"] == sha and doc["plmd"]["diffuse"] == [100, 50] and doc["plmd"]["steps"] == 10  # the checkpoint's T: it names no default steps
     assert doc["plmd"]["clustering"] is True and doc["plmd"]["weights"] == [0.5, 0.4, 0.1] and doc["device"] == "cpu"
 
 

@@ -91,7 +91,7 @@ def register(app: typer.Typer) -> None:
         semantics: Annotated[str, typer.Option("--semantics", help="noisy (segmentation stand-in) or gt.")] = "noisy",
         iin_explorer: Annotated[str, typer.Option("--iin-explorer", help="iin: explore with fbe or prior.")] = "fbe",
         diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
-        diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps T (default 100; at most the checkpoint's T).")] = 100,
+        diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps (default: the checkpoint's default steps; at most its T).")] = None,
         plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
         no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every predicted goal pixel is a goal (no HDBSCAN).")] = False,
         image_replacement: Annotated[bool, typer.Option("--image-replacement", help="Ablation: the strategy reads the completed map wherever its own is unknown.")] = False,
