@@ -5,14 +5,14 @@ command works end to end: the CLI never shows a command that is a stub.
 """
 
 COMMAND_MODULES: list[str] = [
-    "palette",
-    "maps",
+    "scenes",
     "collect",
-    "localize",
-    "evaluate",
     "train",
     "complete",
-    "scenes",
+    "localize",
+    "evaluate",
     "navigate",
     "report",
+    "palette",
+    "maps",
 ]
