@@ -95,7 +95,7 @@ def progress(description: str, total: int | None, disable: bool = False) -> Iter
 
 @contextmanager
 def _plain_progress(description: str, total: int | None) -> Iterator[Callable[..., None]]:
-    state = {"done": 0, "status": "", "last": time.monotonic()}
+    state = {"done": 0, "status": "", "last": time.monotonic(), "base": None}
     start = state["last"]
 
     def line() -> None:
@@ -103,7 +103,11 @@ def _plain_progress(description: str, total: int | None) -> Iterator[Callable[..
         done = state["done"]
         parts = [f"{description} {done}" + (f"/{total}" if total else "")]
         if total and done:
-            parts.append(f"{done / total:.0%}, {_hms(elapsed)} elapsed, eta {_hms(elapsed * (total - done) / done)}")
+            # the rate since the first advance: a resumed run's first jump is not work done now
+            base_done, base_time = state["base"] or (0, start)
+            rate = (done - base_done) / max(time.monotonic() - base_time, 1e-9)
+            eta = _hms((total - done) / rate) if rate > 0 else "?"
+            parts.append(f"{done / total:.0%}, {_hms(elapsed)} elapsed, eta {eta}")
         else:
             parts.append(f"{_hms(elapsed)} elapsed")
         sys.stderr.write(" | ".join(parts + ([state["status"]] if state["status"] else [])) + "\n")
@@ -111,6 +115,8 @@ def _plain_progress(description: str, total: int | None) -> Iterator[Callable[..
 
     def advance(n: int = 1, status: str | None = None) -> None:
         state["done"] += n
+        if state["base"] is None:
+            state["base"] = (state["done"], time.monotonic())
         if status is not None:
             state["status"] = status
         now = time.monotonic()

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The README's navigation table: each strategy with and without PLMD on the first N of 50 held-out
+# episodes per task (houses 5000-5019, never seen in training), then `plmd report main`.
+# Every run resumes, and every strategy of a task runs the same episode file.
+#   scripts/nav_table.sh            everything
+#   scripts/nav_table.sh base       only the runs without PLMD (they need no checkpoint)
+#   scripts/nav_table.sh plmd       only the PLMD-assisted runs
+set -euo pipefail
+export PATH="$(pwd)/.venv/bin:$PATH" OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+N=${N:-50}; SEED=${SEED:-1}; CKPT=${CKPT:-}   # CKPT empty: the shipped checkpoint
+WHICH=${1:-all}
+EP=runs/nav/episodes
+for t in on iin mron; do   # one episode file per task, written once
+  [[ -f $EP/$t/episodes.json.gz ]] || plmd navigate --task $t --num-episodes 50 --seed "$SEED" --episodes-only --out $EP/$t
+done
+nav() { local t=$1; shift; plmd navigate --task "$t" --episodes $EP/$t/episodes.json.gz --num-episodes "$N" --seed "$SEED" "$@"; }
+if [[ $WHICH != plmd ]]; then
+  for s in fbe prior oracle-map; do nav on --strategy $s --out runs/nav/on-$s; done
+  nav iin --strategy iin --out runs/nav/iin-iin
+  nav mron --strategy mcoconav --out runs/nav/mron-mcoconav
+fi
+if [[ $WHICH != base ]]; then
+  nav on --strategy fbe --plmd $CKPT --out runs/nav/on-fbe-plmd
+  nav iin --strategy iin --plmd $CKPT --out runs/nav/iin-iin-plmd
+  nav mron --strategy mcoconav --plmd $CKPT --out runs/nav/mron-mcoconav-plmd
+  nav on --strategy prior --plmd $CKPT --out runs/nav/on-prior-plmd
+fi
+plmd report main --runs runs/nav
