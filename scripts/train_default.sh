@@ -13,15 +13,19 @@ DATA=runs/data-h60,runs/data-s360
 
 resume() { [ -f "$1/config.json" ] && echo --resume || true; }  # continue a folder's run, or start it
 
-# 2. PLMD: the obstacle network, then the SPADE-conditioned semantic network.
-COMMON=(--data "$DATA" --arch deep --head categorical --t-sampling late --supervision truth
-        --lr 5e-4 --batch-size 8 --default-steps 25 --ckpt-every 500 --val-every 1000)
-OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" --out runs/ckpt/plmd-deep --stage obstacle --steps "${OBSTACLE_STEPS:-8000}" $(resume runs/ckpt/plmd-deep)
-OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" --out runs/ckpt/plmd-deep --stage semantic --steps "${SEMANTIC_STEPS:-8000}" --resume
+# 2. PLMD: the obstacle network, then the SPADE-conditioned semantic network. (The shipped obstacle
+#    network saw its first 6,500 steps on runs/data-h60 alone, while runs/data-s360 was still being
+#    collected, then 4,500 on both; this script gives it both from the start.)
+SHARED=(--data "$DATA" --arch deep --head categorical --supervision truth --lr 5e-4 --batch-size 8
+        --ckpt-every 500 --val-every 1000)
+PLMD=("${SHARED[@]}" --t-sampling late --default-steps 25 --out runs/ckpt/plmd-deep)
+OBSTACLE_STEPS=${OBSTACLE_STEPS:-11000}; SEMANTIC_STEPS=${SEMANTIC_STEPS:-9000}
+OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage obstacle --steps "$OBSTACLE_STEPS" $(resume runs/ckpt/plmd-deep)
+OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage semantic --steps "$SEMANTIC_STEPS" --resume
 
-# 3. The learned baseline, same data and the same number of updates as both PLMD stages together.
-OMP_NUM_THREADS=1 plmd train --variant oneshot "${COMMON[@]}" --out runs/ckpt/oneshot-deep \
-    --steps "$(( ${OBSTACLE_STEPS:-8000} + ${SEMANTIC_STEPS:-8000} ))" $(resume runs/ckpt/oneshot-deep)
+# 3. The learned baseline: same data, same net, the same number of updates as both PLMD stages together.
+OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/oneshot-deep \
+    --steps "$(( OBSTACLE_STEPS + SEMANTIC_STEPS ))" $(resume runs/ckpt/oneshot-deep)
 
 # 4. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run.
 plmd evaluate --data runs/data-h60 --checkpoint runs/ckpt/plmd-deep --oneshot runs/ckpt/oneshot-deep \

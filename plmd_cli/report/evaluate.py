@@ -74,7 +74,7 @@ class EvaluateConfig:
     split: str = "val"
     variants: tuple[str, ...] = ()  # () = plmd (when a checkpoint is given) + every baseline
     limit: int | None = None
-    steps: int | None = None  # sampling steps (None: the checkpoint's T)
+    steps: int | None = None  # sampling steps (None: the checkpoint's default steps, else its T)
     sampler: str = "sde"
     samples: int = 1  # completions per pair; >1 scores their per-cell vote
     precision: str = "auto"  # sampling precision (see Completer)

@@ -24,7 +24,7 @@ def register(app: typer.Typer) -> None:
         src: Annotated[Path, typer.Argument(help="Partial visual label map (white = unknown), a map tensor, or a folder of them.")],
         out: Annotated[Path, typer.Option("--out", help="Completed label map PNG (a folder when IN is a folder).")],
         checkpoint: Annotated[Optional[Path], typer.Option("--checkpoint", help="Checkpoint folder from `plmd train` (default: the shipped model, or $PLMD_CHECKPOINT).")] = None,
-        steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default T; fewer = strided schedule).")] = None,
+        steps: Annotated[Optional[int], typer.Option(help="Reverse steps (default: the checkpoint's default steps, else T; fewer = strided schedule).")] = None,
         sampler: Annotated[str, typer.Option(help="sde (stochastic) | ode (deterministic).")] = "sde",
         samples: Annotated[int, typer.Option(min=1, help="Completions drawn per map; >1 keeps each cell's most frequent label.")] = 1,
         vector: Annotated[Optional[Path], typer.Option("--vector", help="Also write L^P = [S^P, C^P] as .npz (a folder in folder mode).")] = None,

@@ -38,7 +38,7 @@ def register(app: typer.Typer) -> None:
         ] = None,
         limit: Annotated[Optional[int], typer.Option("--limit", min=1, help="Score only the first N pairs.")] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,
-        steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Sampling steps (default: the checkpoint's T).")] = None,
+        steps: Annotated[Optional[int], typer.Option("--steps", min=1, help="Sampling steps (default: the checkpoint's default steps, else its T).")] = None,
         sampler: Annotated[str, typer.Option("--sampler", help="Reverse process: sde or ode.")] = "sde",
         samples: Annotated[int, typer.Option("--samples", min=1, help="Completions per pair; >1 scores their per-cell vote.")] = 1,
         metres_per_pixel: Annotated[
