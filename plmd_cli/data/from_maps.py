@@ -33,7 +33,7 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.pairs import snapshot_pairs, split_by_names, split_by_scene
 from plmd_cli.data.store import DatasetWriter
 from plmd_cli.labelmap import load_palette
-from plmd_cli.world.topdown import read_map_labels
+from plmd_cli.world.topdown_layers import read_map_labels
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".npy", ".npz"}
 FINAL_STEMS = {"final", "target", "gt", "full"}

@@ -72,14 +72,14 @@ def read_label_map(
 
     Arrays may be in any partial-map layout (plmd's tensor, a JSON layout with an `explored`
     channel); top-down maps (SemExp / PONI one-hot) need the scene rules of
-    plmd_cli.world.topdown.read_map_labels, which reads every kind, images included.
+    plmd_cli.world.topdown_layers.read_map_labels, which reads every kind, images included.
     """
     path = Path(path)
     if path.suffix.lower() in TENSOR_SUFFIXES:
         arr = read_layout_array(path, palette)
         if arr.layout.kind != "partial":
             raise PlmdError(f"{path} is a top-down map (layout '{arr.layout.name}'); read it with "
-                            "plmd_cli.world.topdown.read_map_labels, as the plmd commands do.")
+                            "plmd_cli.world.topdown_layers.read_map_labels, as the plmd commands do.")
         return partial_to_labels(arr.array, arr.layout, palette)
     rgb = read_image_rgb(path)
     lossy = path.suffix.lower() in LOSSY_SUFFIXES

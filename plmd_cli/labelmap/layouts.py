@@ -8,7 +8,7 @@ couch, mpcat40's sofa; tv -> tv_monitor, ...). Two kinds follow from the roles:
 
 - top-down maps (a `navigable` channel): complete one-hot maps of a scene, SemExp's / PONI's
   ObjectNav maps; turning them into label grids and scenes needs the rules of
-  plmd_cli.world.topdown (speckle closing, the eroded margin, walls);
+  plmd_cli.world.topdown_layers (speckle closing, the eroded margin, walls);
 - partial maps (an `explored` channel): a mapper's state, plmd's own (n+4) tensor; they decode
   here, category > obstacle > explored > unknown, as labelmap.convert.tensor_to_labels does.
 
@@ -322,7 +322,7 @@ def partial_to_labels(arr: np.ndarray, layout: Layout, palette: Palette, thresho
     """A partial map in `layout` -> label grid in `palette`: the layout's channels regrouped into
     the palette's tensor (a category the palette lacks counts as obstacle), then tensor_to_labels."""
     if layout.kind != "partial":
-        raise PlmdError(f"layout '{layout.name}' is a top-down map; read it with plmd_cli.world.topdown.read_map_labels.")
+        raise PlmdError(f"layout '{layout.name}' is a top-down map; read it with plmd_cli.world.topdown_layers.read_map_labels.")
     n = palette.n
     tensor = np.zeros((n + 4, *arr.shape[1:]), np.float32)
     chans = layout.categories()

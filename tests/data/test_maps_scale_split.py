@@ -168,7 +168,8 @@ def test_exported_house_through_from_maps_is_measured_at_its_true_scale(tmp_path
     goal-hit distances (and areas) on the pairs come out in true metres."""
     from plmd_cli.report.metrics import goal_hit
     from plmd_cli.world import generate_house, scene_from_house
-    from plmd_cli.world.topdown import export_layout, read_map_labels
+    from plmd_cli.world.topdown import export_layout
+    from plmd_cli.world.topdown_layers import read_map_labels
 
     src = scene_from_house(generate_house(1))
     arr, _ = export_layout(src, "semexp16", seed=0)

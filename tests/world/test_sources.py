@@ -10,7 +10,7 @@ from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, load_palette
 from plmd_cli.world import EmbeddedSimulator, load_scene, render
 from plmd_cli.world.types import Pose, SensorSpec
 
-from plmd_cli.world.topdown import _pad_cells
+from plmd_cli.world.topdown_layers import _pad_cells
 
 from .worlds import CATS, box_room_map
 

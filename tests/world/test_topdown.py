@@ -10,14 +10,8 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.grid import GridSpec
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, get_layout, load_palette, read_label_map
 from plmd_cli.world import generate_house, load_scene, scene_from_house
-from plmd_cli.world.topdown import (
-    FURNITURE_HEIGHT_M,
-    WALL_HEIGHT_M,
-    export_layout,
-    layers_from_onehot,
-    read_map_labels,
-    write_layout_file,
-)
+from plmd_cli.world.topdown import export_layout, write_layout_file
+from plmd_cli.world.topdown_layers import FURNITURE_HEIGHT_M, WALL_HEIGHT_M, layers_from_onehot, read_map_labels
 
 PLMD = load_palette("plmd")
 RES = 0.05

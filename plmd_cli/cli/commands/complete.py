@@ -45,7 +45,7 @@ def register(app: typer.Typer) -> None:
         from plmd_cli.diffusion.complete import Completer
         from plmd_cli.labelmap import labels_to_tensor, write_label_map, write_map_tensor
         from plmd_cli.labelmap.io import TENSOR_SUFFIXES
-        from plmd_cli.world.topdown import read_map_labels
+        from plmd_cli.world.topdown_layers import read_map_labels
 
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")

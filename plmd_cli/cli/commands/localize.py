@@ -61,7 +61,7 @@ def register(app: typer.Typer) -> None:
             raise PlmdError(f"{pred} does not exist; pass the path of a label map PNG or map tensor.")
         if metres_per_pixel is not None and not metres_per_pixel > 0:
             raise PlmdError(f"--metres-per-pixel must be positive, got {metres_per_pixel}.")
-        from plmd_cli.world.topdown import read_map_labels
+        from plmd_cli.world.topdown_layers import read_map_labels
 
         m = read_map_labels(pred, pal, layout=layout, snap=snap)
         labels = m.labels

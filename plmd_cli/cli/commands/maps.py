@@ -79,7 +79,7 @@ def register(app: typer.Typer) -> None:
         json_output: JsonOpt = False,
     ) -> None:
         """Convert between map arrays (any layout) and visual label maps, and between palettes."""
-        from plmd_cli.world.topdown import read_map_labels
+        from plmd_cli.world.topdown_layers import read_map_labels
 
         src_pal = load_palette(palette)
         dst_pal = load_palette(to_palette) if to_palette else src_pal
@@ -119,7 +119,7 @@ def register(app: typer.Typer) -> None:
         json_output: JsonOpt = False,
     ) -> None:
         """Size, observed fraction, cells per category, layout and scale of a label map or map array."""
-        from plmd_cli.world.topdown import read_map_labels
+        from plmd_cli.world.topdown_layers import read_map_labels
 
         pal = load_palette(palette)
         m = read_map_labels(src, pal, layout=layout, snap=snap)
