@@ -27,6 +27,15 @@ OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage semantic --steps "$SEMANTIC_ST
 OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/oneshot-deep \
     --steps "$(( OBSTACLE_STEPS + SEMANTIC_STEPS ))" $(resume runs/ckpt/oneshot-deep)
 
-# 4. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run.
-plmd evaluate --data runs/data-h60 --checkpoint runs/ckpt/plmd-deep --oneshot runs/ckpt/oneshot-deep \
-    --split val --out runs/eval-default
+# 4. Ship the EMA weights and config (the optimizer state stays in runs/; loading does not need it).
+for pair in plmd-deep:plmd-deep-h420 oneshot-deep:oneshot-deep-h420; do
+  mkdir -p "checkpoints/${pair#*:}"
+  cp "runs/ckpt/${pair%%:*}"/{config.json,model.safetensors} "checkpoints/${pair#*:}/"
+done
+
+# 5. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run;
+#    then the same model as a vote of 5 samples and at T = 100 on the first 120 pairs.
+EVAL=(--data runs/data-h60 --checkpoint checkpoints/plmd-deep-h420 --split val)
+plmd evaluate "${EVAL[@]}" --oneshot checkpoints/oneshot-deep-h420 --out runs/eval-default
+plmd evaluate "${EVAL[@]}" --variants plmd --samples 5 --limit 120 --out runs/eval-k5
+plmd evaluate "${EVAL[@]}" --variants plmd --steps 100 --limit 120 --out runs/eval-t100

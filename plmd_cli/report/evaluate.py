@@ -3,7 +3,13 @@
 For every pair of a split: the input (masked map), the reference (the scene's true layout `truth`
 when the dataset has it, else the explored `target`), and one prediction per variant:
 
-- plmd            the completion model (needs a checkpoint)
+- plmd            the completion model (needs a checkpoint): one reverse chain per pair (or the
+                  per-cell vote of --samples chains)
+- plmd_mode       the same checkpoint's posterior mode: both chains take a single reverse step
+                  from T to 0 and each cell gets its most likely class, i.e. the obstacle net's
+                  p(x0 | x_T, mu) and the semantic net's given the obstacle net's x0 estimate.
+                  An aggregate of all completions the model believes in, not a sample: it pays
+                  none of a sample's squared-error price (categorical checkpoints only)
 - oneshot         the learned baseline: a one-step per-cell classifier (`plmd train --variant
                   oneshot` on the same data), what a user would pick instead of diffusion
 - unknown         unknown cells left unknown (the input itself): the floor
@@ -58,9 +64,10 @@ from plmd_cli.report.metrics import (
     psnr,
 )
 
-LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint
+LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint of their own
+MODE = "plmd_mode"  # the plmd checkpoint's posterior mode (categorical head)
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
-ALL_VARIANTS = LEARNED + BASELINES + ("chance",)
+ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + ("chance",)
 METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
 EVALUATION_FORMAT = "plmd-evaluation"
@@ -97,18 +104,19 @@ class EvaluateConfig:
 
     def resolved_variants(self) -> tuple[str, ...]:
         if not self.variants:
-            return tuple(v for v in ALL_VARIANTS if v not in LEARNED or self.checkpoint_of(v))
+            return tuple(v for v in ALL_VARIANTS if self.checkpoint_of(v) or v not in LEARNED + (MODE,))
         bad = [v for v in self.variants if v not in ALL_VARIANTS]
         if bad:
             raise PlmdError(f"unknown --variants {', '.join(bad)}; choose from {', '.join(ALL_VARIANTS)}.")
-        if "plmd" in self.variants and not self.checkpoint:
-            raise PlmdError("--variants plmd needs --checkpoint CKPT (a folder written by plmd train).")
+        for v in ("plmd", MODE):
+            if v in self.variants and not self.checkpoint:
+                raise PlmdError(f"--variants {v} needs --checkpoint CKPT (a folder written by plmd train).")
         if "oneshot" in self.variants and not self.oneshot:
             raise PlmdError("--variants oneshot needs --oneshot CKPT (from plmd train --variant oneshot).")
         return tuple(dict.fromkeys(self.variants))
 
     def checkpoint_of(self, variant: str) -> str | None:
-        return {"plmd": self.checkpoint, "oneshot": self.oneshot}.get(variant)
+        return {"plmd": self.checkpoint, MODE: self.checkpoint, "oneshot": self.oneshot}.get(variant)
 
 
 # ---- retrieval baseline --------------------------------------------------------------------------
@@ -322,8 +330,9 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
             pred = cands[best]
             record["nn_top5_oracle"] = index.ids[near[best]]
         else:  # a learned variant
-            pred, probs = completers[v].complete_with_probabilities(
-                [inp], steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples)[0]
+            steps, samples = (1, 1) if v == MODE else (cfg.steps, cfg.samples)
+            pred, probs = completers["plmd" if v == MODE else v].complete_with_probabilities(
+                [inp], steps=steps, sampler=cfg.sampler, seed=cfg.seed, samples=samples)[0]
             pred = np.asarray(pred, dtype=np.int16)
             if pred.shape != inp.shape:
                 raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")
@@ -366,7 +375,13 @@ def evaluate(
                         "measured; pass --metres-per-pixel (or recollect with plmd collect --metres-per-pixel).")
 
     # Load what can fail before the run folder is created, so a failed start leaves nothing behind.
-    completers = {v: _load_completer(cfg.checkpoint_of(v), ds, cfg) for v in LEARNED if v in variants}
+    completers = {v: _load_completer(cfg.checkpoint_of(v), ds, cfg) for v in LEARNED
+                  if v in variants or (v == "plmd" and MODE in variants)}
+    if MODE in variants and not completers["plmd"].model.cfg.categorical:
+        if cfg.variants:
+            raise PlmdError(f"--variants {MODE} needs a checkpoint with a categorical head (plmd train --head "
+                            f"categorical); {cfg.checkpoint} has an image head.")
+        variants = tuple(v for v in variants if v != MODE)
     if "oneshot" in completers and not completers["oneshot"].model.cfg.spec.oneshot:
         raise PlmdError(f"--oneshot {cfg.oneshot} is a '{completers['oneshot'].variant}' checkpoint; "
                         "train the baseline with plmd train --variant oneshot.")

@@ -235,7 +235,7 @@ class Context:
             if variant == "oneshot":
                 return Cell(need=EvalNeed(ModelSpec("oneshot", self.default_model.fusion, self.default_model.T), "oneshot"))
             return Cell(need=EvalNeed(model or self.default_model))
-        m = run.models.get(variant)
+        m = run.models.get("plmd" if variant == "plmd_mode" else variant)
         src = Source("eval", run.rel, None, run.scene_set, None, model_label(m), m.sha256 if m else None, run.machine,
                      run.device, run.settings(m) if m else None)
         marks = (m.mark,) if m is not None and m.mark else ()

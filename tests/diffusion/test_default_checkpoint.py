@@ -13,11 +13,11 @@ import pytest
 import torch
 
 from plmd_cli.diffusion.complete import Completer
+from plmd_cli.diffusion.config import default_checkpoint_dir
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, read_label_map
 
 torch.set_num_threads(1)
-ROOT = Path(__file__).resolve().parents[2]
-CHECKPOINT = ROOT / "checkpoints" / "plmd-small-h60"
+CHECKPOINT = default_checkpoint_dir()
 FIXTURES = Path(__file__).parent / "fixtures" / "heldout"
 
 

@@ -100,7 +100,9 @@ def write_evaluations(runs: Path) -> None:
           "nn_top5_oracle": _agg(7.91, 10.78, 0.10, 0.002, 0.71, 0.0513, extra={"accuracy": 0.51}),
           "chance": {"pairs": 40, "goal_hit_rate": 0.0867, "goal_trials": 30},
           "plmd": _agg(8.22, 11.86, 0.28, 0.010, 0.69, 0.0233, extra={"accuracy": 0.55, "goal_hit_rate_prob": 0.2,
-                                                                       "goal_trials_prob": 30})}
+                                                                       "goal_trials_prob": 30}),
+          "plmd_mode": _agg(9.9, 12.9, 0.31, 0.006, 0.66, 0.0333, extra={"accuracy": 0.66, "goal_hit_rate_prob": 0.2,
+                                                                        "goal_trials_prob": 30})}
     _write(runs / "eval-plmd" / "evaluation.json", {
         "format": "plmd-evaluation", "format_version": 2, "config": {"data": "data/h60", "split": "val", "steps": 25},
         "variants": list(v2), "dataset": {"root": "data/h60", "split": "val", "pairs": 40}, "aggregate": v2, "records": [],

@@ -191,3 +191,45 @@ def test_checkpoint_with_another_palette_is_rejected(tiny_checkpoint, tmp_path, 
     data = write_toy_dataset(tmp_path / "data", scenes_train=1, scenes_val=1, palette="semexp")
     code, _, err = cli("evaluate", "--data", data, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "r")
     assert code == 1 and "palette" in err
+
+
+@pytest.fixture(scope="module")
+def tiny_categorical_checkpoint(tmp_path_factory):
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    from plmd_cli.diffusion.checkpoint import save_checkpoint
+    from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+    from plmd_cli.labelmap import load_palette
+
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=32, T=4, head="categorical"), load_palette("plmd"))
+    return save_checkpoint(tmp_path_factory.mktemp("ckpt") / "tiny-cat", model, {"steps": 0})
+
+
+def test_posterior_mode_is_scored_beside_the_sample(toy, tiny_categorical_checkpoint, tmp_path, cli):
+    out = tmp_path / "run"
+    code, _, _ = cli("evaluate", "--data", toy, "--checkpoint", tiny_categorical_checkpoint, "--out", out,
+                     "--steps", "3", "--variants", "plmd,plmd_mode,free")
+    assert code == 0
+    doc = json.loads((out / "evaluation.json").read_text())
+    assert set(doc["aggregate"]) == {"plmd", "plmd_mode", "free"}
+    assert doc["aggregate"]["plmd_mode"]["pairs"] == 4
+    ds = open_dataset(toy)
+    for rec in doc["records"]:
+        assert "goal_hits_prob" in rec["variants"]["plmd_mode"]  # it has probabilities, as plmd does
+    from plmd_cli.labelmap import read_label_map
+
+    pid = doc["records"][0]["id"]
+    inp = ds.read(next(p for p in ds.records if p["id"] == pid), "input")
+    mode = read_label_map(out / "examples" / f"{pid}_plmd_mode.png", ds.palette)
+    assert (mode[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
+
+
+def test_posterior_mode_needs_a_categorical_head(toy, tiny_checkpoint, tmp_path, cli):
+    code, _, err = cli("evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "a",
+                       "--variants", "plmd_mode")
+    assert code == 1 and "categorical" in err
+    code, _, _ = cli("evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "b",
+                     "--steps", "2", "--limit", "1")  # default variants: the mode is left out, not an error
+    assert code == 0
+    assert "plmd_mode" not in json.loads((tmp_path / "b" / "evaluation.json").read_text())["aggregate"]

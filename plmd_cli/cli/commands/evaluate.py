@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
         split: Annotated[str, typer.Option("--split", help="Which split to score.")] = "val",
         variants: Annotated[
             Optional[str],
-            typer.Option("--variants", help="Comma list of plmd, oneshot, unknown, free, nn_top1, nn_top5_oracle, chance (default: all available)."),
+            typer.Option("--variants", help="Comma list of plmd, plmd_mode (its posterior mode), oneshot, unknown, free, nn_top1, nn_top5_oracle, chance (default: all available)."),
         ] = None,
         limit: Annotated[Optional[int], typer.Option("--limit", min=1, help="Score only the first N pairs.")] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,

@@ -17,6 +17,7 @@ VARIANT_LABELS = {
     "oneshot": "one-shot per-cell classifier",
     "chance": "chance (random in-house cell)",
     "plmd": "PLMD",
+    "plmd_mode": "PLMD, posterior mode",
 }
 
 
