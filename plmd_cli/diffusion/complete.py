@@ -40,6 +40,18 @@ from plmd_cli.labelmap import (
 
 
 @dataclass(frozen=True)
+class Completion:
+    """One completed map: `labels` (a sample, or the vote of several), `probabilities` (n, H, W)
+    per category (see complete_with_probabilities) and, for categorical and oneshot models, `mode`:
+    each cell's most likely label under the first reverse step's belief (the posterior mode, an
+    aggregate over completions rather than one of them). Observed cells are kept in both maps."""
+
+    labels: np.ndarray
+    probabilities: np.ndarray
+    mode: np.ndarray | None
+
+
+@dataclass(frozen=True)
 class Crop:
     """A square window (may extend past the map; outside cells count as unknown)."""
 
@@ -75,6 +87,11 @@ def _window(labels: np.ndarray, crop: Crop) -> np.ndarray:
     if r1 > r0 and c1 > c0:
         out[r0 - crop.top : r1 - crop.top, c0 - crop.left : c1 - crop.left] = labels[r0:r1, c0:c1]
     return out
+
+
+def _paste_back(labels: np.ndarray, grid: np.ndarray, crop: Crop) -> np.ndarray:
+    """A grid at model resolution, scaled back to the crop and pasted into the map's unknown cells."""
+    return _paste(labels, resize_nearest(grid, crop.size, crop.size).astype(np.int16), crop)
 
 
 def _paste(labels: np.ndarray, window: np.ndarray, crop: Crop) -> np.ndarray:
@@ -157,7 +174,7 @@ class Completer:
         completions per map and keeps each cell's most frequent label (a consensus map: one
         sample is one plausible layout, the vote keeps what the samples agree on).
         """
-        return [labels for labels, _ in self._run(maps, steps, sampler, seed, on_batch, crop, samples, False)]
+        return [c.labels for c in self._run(maps, steps, sampler, seed, on_batch, crop, samples, False)]
 
     def complete_with_probabilities(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde",
                                     seed: int = 0, on_batch=None, crop: str | None = None,
@@ -170,6 +187,11 @@ class Completer:
         over the `samples` completions. Observed cells hold their observed category (1) or
         nothing (0); cells outside the completed window hold 0.
         """
+        return [(c.labels, c.probabilities) for c in self.complete_all(maps, steps, sampler, seed, on_batch, crop, samples)]
+
+    def complete_all(self, maps: list[np.ndarray], steps: int | None = None, sampler: str = "sde", seed: int = 0,
+                     on_batch=None, crop: str | None = None, samples: int = 1) -> list[Completion]:
+        """As complete_with_probabilities, plus the posterior mode where the model has one."""
         return self._run(maps, steps, sampler, seed, on_batch, crop, samples, True)
 
     def _run(self, maps, steps, sampler, seed, on_batch, crop, samples, want_probs):
@@ -187,7 +209,8 @@ class Completer:
         for i, labels in enumerate(maps):
             labels = self._check(labels)
             if not (labels != UNKNOWN).any():  # nothing observed: nothing to anchor a completion on
-                results[i] = (labels.copy(), np.zeros((n, *labels.shape), np.float32) if want_probs else None)
+                results[i] = Completion(labels.copy(), np.zeros((n, *labels.shape), np.float32) if want_probs else None,
+                                        labels.copy() if want_probs and self.model.cfg.categorical else None)
                 continue
             model_frame = labels.shape == (self.resolution, self.resolution)
             if crop_mode == "none" or (crop_mode == "auto" and model_frame):
@@ -201,12 +224,12 @@ class Completer:
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
             small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
-            pred, probs = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk],
-                                               int(samples), want_probs)
-            for j, (i, labels, crop) in enumerate(chunk):
-                back = resize_nearest(pred[j], crop.size, crop.size).astype(np.int16)
-                full = _paste(labels, back, crop)
-                results[i] = (full, self._paste_probs(labels, probs[j], crop) if want_probs else None)
+            pred, probs, mode = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk],
+                                                     int(samples), want_probs)
+            for j, (i, labels, window) in enumerate(chunk):
+                results[i] = Completion(_paste_back(labels, pred[j], window),
+                                        self._paste_probs(labels, probs[j], window) if want_probs else None,
+                                        _paste_back(labels, mode[j], window) if mode is not None else None)
             if on_batch is not None:
                 on_batch(len(chunk))
         return results
@@ -215,17 +238,22 @@ class Completer:
         """`samples` completions per map (sample k of map i seeded with (seeds[i], k)), then a
         per-cell vote; category probabilities averaged over the samples."""
         if samples == 1:
-            return self._complete_model_res(small, steps, sampler, seeds, want_probs)
-        many, probs = self._complete_model_res(np.repeat(small, samples, axis=0), steps, sampler,
-                                               [s * 1_009 + k for s in seeds for k in range(samples)], want_probs)
-        vote = majority_vote(many.reshape(len(small), samples, *small.shape[1:]), CATEGORY_BASE + self.palette.n)
-        if probs is not None:
-            probs = probs.reshape(len(small), samples, *probs.shape[1:]).mean(1)
-        return vote, probs
+            pred, probs, label_probs = self._complete_model_res(small, steps, sampler, seeds, want_probs)
+        else:
+            many, probs, label_probs = self._complete_model_res(np.repeat(small, samples, axis=0), steps, sampler,
+                                                                [s * 1_009 + k for s in seeds for k in range(samples)],
+                                                                want_probs)
+            pred = majority_vote(many.reshape(len(small), samples, *small.shape[1:]), CATEGORY_BASE + self.palette.n)
+            probs, label_probs = (None if a is None else a.reshape(len(small), samples, *a.shape[1:]).mean(1)
+                                  for a in (probs, label_probs))
+        mode = None
+        if label_probs is not None:
+            mode = np.where(small != UNKNOWN, small, label_probs.argmax(1)).astype(np.int16)
+        return pred, probs, mode
 
     def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int], want_probs: bool = False):
         """(B, R, R) label grids at model resolution -> (completed grids with observed cells kept,
-        category probabilities (B, n, R, R) or None)."""
+        category probabilities (B, n, R, R) or None, label probabilities (B, L, R, R) or None)."""
         inp = torch.from_numpy(small.astype(np.int64)).to(self.device)
         # One generator per map, so batching does not change any map's result.
         gens = [torch.Generator().manual_seed(s) for s in seeds]
@@ -233,7 +261,9 @@ class Completer:
         with torch.autocast(self.device.type, dtype=self.autocast or torch.bfloat16, enabled=self.autocast is not None):
             pred = predict_labels(self.model, inp, steps, sampler, gens, extras)
         probs = self._category_probs(pred, extras.get("probs")).cpu().numpy() if want_probs else None
-        return pred.cpu().numpy().astype(np.int16), probs
+        label_probs = extras.get("label_probs") if want_probs else None
+        label_probs = None if label_probs is None else label_probs.float().cpu().numpy()
+        return pred.cpu().numpy().astype(np.int16), probs, label_probs
 
     def _category_probs(self, pred: torch.Tensor, class_probs: torch.Tensor | None) -> torch.Tensor:
         """(B, n, R, R): the head's category probabilities, or the completion's one-hot categories."""

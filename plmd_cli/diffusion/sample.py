@@ -86,10 +86,10 @@ def sample_chains(
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Run both chains from x_T = mu + lambda z; returns (main, guide) images clamped to [0, 1].
 
-    With categorical networks and an `extras` dict: extras["probs"] receives the main network's
-    class probabilities at the first step (B, K, H, W), the model's marginal belief p(x0 | x_T,
-    mu) about every cell; extras["main_last"] / extras["guide_last"] those of the last step,
-    which decode the completion (predict_labels).
+    With categorical networks and an `extras` dict: extras["probs"] (and extras["guide_probs"])
+    receive the main (and guide) network's class probabilities at the first step (B, K, H, W),
+    the model's marginal belief p(x0 | x_T, mu) about every cell; extras["main_last"] /
+    extras["guide_last"] those of the last step, which decode the completion (predict_labels).
     """
     if sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {sampler!r}")
@@ -107,6 +107,7 @@ def sample_chains(
             extras.setdefault("probs", main_probs)
             extras["main_last"] = main_probs
             if c is not None:
+                extras.setdefault("guide_probs", guide_probs)
                 extras["guide_last"] = guide_probs
         if on_step is not None:
             on_step(t)
@@ -140,19 +141,21 @@ def predict_labels(model: PlmdModel, inp: torch.Tensor, steps=None, sampler="sde
     head's final states decode to the nearest palette colour, a categorical head's to the most
     likely class of its last step (a softmax mix of colours is not a colour: its nearest palette
     entry is biased towards whichever pastel category lies between the mixed ones).
-    `extras` as in sample_chains (oneshot models fill "probs").
+    `extras` as in sample_chains (oneshot models fill "probs"); categorical models also fill
+    extras["label_probs"], the first step's belief over every label (label_probabilities).
     """
     codec, spec = model.codec, model.cfg.spec
     extras = {} if extras is None else extras
     if spec.oneshot:
         probs = oneshot_probabilities(model, codec.main(inp))
-        extras["probs"] = probs
+        extras["probs"] = extras["label_probs"] = probs
         return torch.where(inp != UNKNOWN, inp, codec.candidates[spec.main][1].to(inp.device)[probs.argmax(1)])
     mu_main, mu_guide = codec.main(inp), codec.guide(inp)
     mu_main = mu_main.contiguous(memory_format=torch.channels_last)
     mu_guide = None if mu_guide is None else mu_guide.contiguous(memory_format=torch.channels_last)
     x, c = sample_chains(model, mu_main, mu_guide, steps, sampler, generator, extras=extras)
     if model.cfg.categorical:
+        extras["label_probs"] = label_probabilities(model, extras["probs"], extras.get("guide_probs"))
         main = codec.candidates[spec.main][1].to(inp.device)[extras["main_last"].argmax(1)]
         if spec.guide == "obstacle":
             guide = codec.candidates["obstacle"][1].to(inp.device)[extras["guide_last"].argmax(1)]
@@ -161,3 +164,26 @@ def predict_labels(model: PlmdModel, inp: torch.Tensor, steps=None, sampler="sde
     else:
         pred = codec.decode(x, c)
     return torch.where(inp != UNKNOWN, inp, pred)
+
+
+def label_probabilities(model: PlmdModel, main_probs: torch.Tensor, guide_probs: torch.Tensor | None) -> torch.Tensor:
+    """Class probabilities of the chains (B, K, H, W) -> a belief over every label (B, L, H, W).
+
+    The semantic chain's classes are white and the categories; the obstacle chain's unknown, free
+    and obstacle. A category's probability is the semantic net's; a structure label's is the
+    semantic net's "white" times the obstacle net's belief in it (without a guide: all of white is
+    unknown). The combined chain's classes are the labels already."""
+    codec, spec = model.codec, model.cfg.spec
+    if spec.main == "combined":
+        return main_probs.float()
+    main_probs = main_probs.float()
+    b, _, h, w = main_probs.shape
+    out = main_probs.new_zeros(b, codec.class_of["combined"].numel(), h, w)
+    labels = codec.candidates[spec.main][1].to(main_probs.device)
+    out[:, labels[1:]] = main_probs[:, 1:]
+    white = main_probs[:, :1]
+    if guide_probs is None:
+        out[:, UNKNOWN] = white[:, 0]
+    else:
+        out[:, codec.candidates["obstacle"][1].to(main_probs.device)] = white * guide_probs.float()
+    return out

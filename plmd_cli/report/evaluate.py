@@ -5,11 +5,12 @@ when the dataset has it, else the explored `target`), and one prediction per var
 
 - plmd            the completion model (needs a checkpoint): one reverse chain per pair (or the
                   per-cell vote of --samples chains)
-- plmd_mode       the same checkpoint's posterior mode: both chains take a single reverse step
-                  from T to 0 and each cell gets its most likely class, i.e. the obstacle net's
-                  p(x0 | x_T, mu) and the semantic net's given the obstacle net's x0 estimate.
-                  An aggregate of all completions the model believes in, not a sample: it pays
-                  none of a sample's squared-error price (categorical checkpoints only)
+- plmd_mode       the same checkpoint's posterior mode: each cell's most likely label under the
+                  first reverse step's belief p(x0 | x_T, mu) (categories from the semantic net,
+                  free / obstacle / unknown from the obstacle net; Completion.mode), taken from
+                  the same chain run as `plmd`. An aggregate of the completions the model believes
+                  in, not a sample, so it pays none of a sample's squared-error price
+                  (categorical checkpoints only)
 - oneshot         the learned baseline: a one-step per-cell classifier (`plmd train --variant
                   oneshot` on the same data), what a user would pick instead of diffusion
 - unknown         unknown cells left unknown (the input itself): the floor
@@ -57,6 +58,7 @@ from plmd_cli.data.store import Dataset, open_dataset
 from plmd_cli.report.metrics import (
     BOUNDARY_TOLERANCE,
     PSNR_CAP_DB,
+    cell_accuracy,
     chance_goal_hit,
     finite_psnr,
     goal_hit,
@@ -68,7 +70,7 @@ LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint of their own
 MODE = "plmd_mode"  # the plmd checkpoint's posterior mode (categorical head)
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
 ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + ("chance",)
-METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy")
+METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy", "accuracy_all")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
 EVALUATION_FORMAT = "plmd-evaluation"
 
@@ -198,8 +200,13 @@ def goal_hits(pred, trials: dict, ref, palette, metres_per_pixel, cfg: EvaluateC
     return out
 
 
-def score_prediction(pred, inp, ref, ref_rgb, region, palette, metres_per_pixel, cfg, probs=None) -> dict:
+def score_prediction(pred, inp, ref, ref_rgb, region, palette, metres_per_pixel, cfg, probs=None,
+                     kind: str = "truth") -> dict:
     m = map_metrics(pred, ref, labels_to_rgb(pred, palette), ref_rgb, region, cfg.boundary_tolerance)
+    # The scored region holds the cells the reference knows, so with the true layout it is the
+    # house: "free" is handed the footprint. accuracy_all scores every unknown cell instead, the
+    # outside (unknown in the true layout: no house there) included.
+    m["accuracy_all"] = cell_accuracy(pred, ref, inp == UNKNOWN) if kind == "truth" else None
     rec = {k: _jsonable_float(finite_psnr(v) if k.startswith("psnr") else v) for k, v in m.items()}
     rec["identical_region"] = m["psnr"] == math.inf
     trials = goal_trials(inp, ref, palette, cfg.goals)
@@ -226,7 +233,7 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
         rows = [r["variants"][v] for r in records if v in r["variants"]]
         agg: dict = {"pairs": len(rows)}
         for key in METRIC_KEYS:
-            vals = [row[key] for row in rows if row[key] is not None]
+            vals = [row[key] for row in rows if row.get(key) is not None]
             agg[key] = float(np.mean(vals)) if vals else None
             agg[f"{key}_n"] = len(vals)
         hits = [h for row in rows for h in row["goal_hits"].values()]
@@ -307,6 +314,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
               "metres_per_pixel": metres_per_pixel,
               "variants": {}}
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
+    completed = {}  # model -> (Completion, seconds it took)
     for v in variants:
         tv = time.perf_counter()
         probs = None
@@ -329,14 +337,19 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
             best = int(np.argmax(scores))
             pred = cands[best]
             record["nn_top5_oracle"] = index.ids[near[best]]
-        else:  # a learned variant
-            steps, samples = (1, 1) if v == MODE else (cfg.steps, cfg.samples)
-            pred, probs = completers["plmd" if v == MODE else v].complete_with_probabilities(
-                [inp], steps=steps, sampler=cfg.sampler, seed=cfg.seed, samples=samples)[0]
+        else:  # a learned variant; plmd and its posterior mode come from one run of the chains
+            model = "plmd" if v == MODE else v
+            if model not in completed:
+                completion = completers[model].complete_all(
+                    [inp], steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples)[0]
+                completed[model] = (completion, time.perf_counter() - tv)
+            completion, model_seconds = completed[model]
+            tv = time.perf_counter() - model_seconds  # each variant's time includes the shared chain run
+            pred, probs = (completion.mode if v == MODE else completion.labels), completion.probabilities
             pred = np.asarray(pred, dtype=np.int16)
             if pred.shape != inp.shape:
                 raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")
-        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, metres_per_pixel, cfg, probs)
+        rec = score_prediction(pred, inp, ref, ref_rgb, region, ds.palette, metres_per_pixel, cfg, probs, kind)
         rec["seconds"] = time.perf_counter() - tv
         record["variants"][v] = rec
         preds[v] = pred

@@ -74,6 +74,26 @@ def test_categorical_plmd_trains_samples_and_gives_probabilities(tiny_dataset, t
     assert (probs[:, unknown] >= 0).all() and (probs[:, unknown].sum(0) <= 1 + 1e-5).all()
     assert probs[:, unknown].max() > 0  # a softmax gives every category some mass
     assert (probs[3][2:4, 2:4] == 1).all() and (probs[:, 0, 0] == 0).all()  # observed cells: their own label
+    [done] = completer.complete_all([inp], steps=3)
+    np.testing.assert_array_equal(done.labels, pred)  # the same chain run
+    assert (done.mode[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
+    assert done.mode.max() < CATEGORY_BASE + PAL.n
+
+
+def test_label_probabilities_combine_the_two_chains_into_one_distribution():
+    from plmd_cli.diffusion.sample import label_probabilities
+    from plmd_cli.labelmap import FREE, OBSTACLE
+
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=4, head="categorical"), PAL)
+    g = torch.Generator().manual_seed(0)
+    main = torch.rand(2, 1 + PAL.n, 4, 4, generator=g).softmax(1)  # white, then the categories
+    guide = torch.rand(2, 3, 4, 4, generator=g).softmax(1)  # unknown, free, obstacle
+    labels = label_probabilities(model, main, guide)
+    assert labels.shape == (2, CATEGORY_BASE + PAL.n, 4, 4)
+    torch.testing.assert_close(labels.sum(1), torch.ones(2, 4, 4))
+    torch.testing.assert_close(labels[:, CATEGORY_BASE:], main[:, 1:])
+    for k, label in enumerate((UNKNOWN, FREE, OBSTACLE)):
+        torch.testing.assert_close(labels[:, label], main[:, 0] * guide[:, k])
 
 
 def test_oneshot_baseline_trains_end_to_end_and_predicts_in_one_pass(tiny_dataset, tmp_path):

@@ -96,12 +96,13 @@ class OracleCompleter:
     def __init__(self, truth):
         self.truth = truth
 
-    def complete_with_probabilities(self, maps, steps=None, sampler="sde", seed=0, samples=1):
+    def complete_all(self, maps, steps=None, sampler="sde", seed=0, samples=1):
+        from plmd_cli.diffusion.complete import Completion
         from plmd_cli.labelmap import CATEGORY_BASE
 
         n = int(self.truth.max()) - CATEGORY_BASE + 1
         probs = np.stack([(self.truth == CATEGORY_BASE + k).astype(np.float32) for k in range(n)])
-        return [(self.truth.copy(), probs) for _ in maps]
+        return [Completion(self.truth.copy(), probs, self.truth.copy()) for _ in maps]
 
 
 def test_model_predictions_are_scored_like_the_baselines(toy):

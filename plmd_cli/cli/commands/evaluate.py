@@ -11,8 +11,8 @@ from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
 from plmd_cli.core.errors import PlmdError
 
 
-HEADERS = {"psnr": "PSNR", "psnr_full": "PSNR all", "obstacle_iou": "obs IoU",
-           "semantic_miou": "mIoU", "boundary_f1": "bF1", "accuracy": "acc"}
+HEADERS = {"psnr": "PSNR", "psnr_full": "PSNR map", "obstacle_iou": "obs IoU",
+           "semantic_miou": "mIoU", "boundary_f1": "bF1", "accuracy": "acc", "accuracy_all": "acc +out"}
 
 
 def _variants(text: str | None) -> tuple[str, ...]:
@@ -102,7 +102,8 @@ def register(app: typer.Typer) -> None:
                 table.add_row(v, *cells, *hits)
             console.print(table)
             trials = max((a["goal_trials"] for a in doc["aggregate"].values()), default=0)
-            console.print(f"PSNR in dB on unknown cells (PSNR all: whole map); bF1 tolerance "
+            console.print(f"PSNR in dB on the unknown cells the reference knows (PSNR map: the whole map); acc +out: accuracy on "
+                          f"every unknown cell, outside the house included; bF1 tolerance "
                           f"{doc['boundary_tolerance_cells']} cells; goal hit: best cluster within 1 m of a "
                           f"hidden goal ({trials} goal(s) hidden from the input).")
             for w in doc.get("warnings", []):

@@ -37,6 +37,7 @@ QUALITY_COLUMNS = (
     Column("psnr", "PSNR unknown", (), "mean", 2), Column("psnr_full", "PSNR full", (), "mean", 2),
     Column("obstacle_iou", "obstacle IoU", (), "mean", 2), Column("semantic_miou", "semantic mIoU", (), "mean", 3),
     Column("boundary_f1", "boundary F1", (), "mean", 2), Column("accuracy", "accuracy", (), "mean", 2),
+    Column("accuracy_all", "accuracy, all unknown", (), "mean", 2),
     Column("goal_hit_rate", "goal hit rate", (), "rate", 3),
     Column("goal_hit_rate_prob", "goal hit (probabilities)", (), "rate", 3),
 )
@@ -44,8 +45,9 @@ QUALITY_COLUMNS = (
 
 def quality(ctx: Context) -> Table:
     table = Table("quality", "Map quality against the baselines (the README's evaluation table)",
-                  "Held-out val pairs, against the reference on the cells unknown in the input; PSNR in dB (full: the "
-                  "whole map); goal hit: the best goal cluster within 1 m of a hidden goal, over goal trials.",
+                  "Held-out val pairs, against the reference on the cells unknown in the input that it knows (with the "
+                  "true layout: the house); accuracy, all unknown: every unknown cell, the outside included; PSNR in dB "
+                  "(full: the whole map); goal hit: the best goal cluster within 1 m of a hidden goal, over goal trials.",
                   ("method",), list(QUALITY_COLUMNS))
     for variant, label in VARIANT_LABELS.items():
         cells = {c.key: ctx.eval_cell(variant, c.key, rate=c.kind == "rate") for c in QUALITY_COLUMNS}
