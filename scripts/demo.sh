@@ -4,7 +4,7 @@
 # evaluation against baselines. About 30 s on 2 CPU cores (measured 32 s).
 set -euo pipefail
 OUT=${PLMD_DEMO_OUT:-runs/demo}
-CKPT=${PLMD_CHECKPOINT:-checkpoints/plmd-small-h60}
+CKPT=${PLMD_CHECKPOINT:-checkpoints/plmd-deep-h420}
 mkdir -p "$OUT"
 step() { printf '\n== %s\n' "$*" >&2; }
 

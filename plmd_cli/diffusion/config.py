@@ -248,7 +248,7 @@ class TrainConfig:
 
 
 # The shipped model that every command uses when no --checkpoint is given (PLMD_CHECKPOINT overrides).
-DEFAULT_CHECKPOINT = "plmd-small-h60"
+DEFAULT_CHECKPOINT = "plmd-deep-h420"
 
 
 def default_checkpoint_dir() -> Path:

@@ -5,7 +5,7 @@ strategies (a registry), the PLMD plug-in and a resumable episode runner.
     from plmd_cli.nav.episodes import load_episodes
     from plmd_cli.nav.episode import run_episode
     record = run_episode(load_episodes("episodes.json.gz")[0], NavConfig(strategy="prior"),
-                         AssistConfig(checkpoint="checkpoints/plmd-small-h60"))
+                         AssistConfig(checkpoint="checkpoints/plmd-deep-h420"))
 
 Modules: config (settings), episodes (habitat-format files), generate (held-out episodes),
 scenes (scene_id -> scene), goals (goal instances, view points, goal images), metrics,

@@ -33,28 +33,37 @@ def completions():
     names = sorted(p.name[: -len("_input.png")] for p in FIXTURES.glob("*_input.png"))
     inputs = [read_label_map(FIXTURES / f"{n}_input.png", pal) for n in names]
     truths = [read_label_map(FIXTURES / f"{n}_truth.png", pal) for n in names]
-    preds = completer.complete_many(inputs, steps=25, seed=0)
-    return pal, inputs, truths, preds
+    done = completer.complete_all(inputs, steps=25, seed=0)
+    return pal, inputs, truths, [d.labels for d in done], [d.mode for d in done]
 
 
 def test_observed_cells_are_kept(completions):
-    _, inputs, _, preds = completions
-    for inp, pred in zip(inputs, preds):
+    _, inputs, _, preds, modes = completions
+    for inp, pred, mode in zip(inputs, preds, modes):
         np.testing.assert_array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
+        np.testing.assert_array_equal(mode[inp != UNKNOWN], inp[inp != UNKNOWN])
 
 
 def test_unknown_cells_get_free_space_and_obstacles(completions):
-    _, inputs, _, preds = completions
+    _, inputs, _, preds, _ = completions
     unknown = np.concatenate([(p[i == UNKNOWN]) for i, p in zip(inputs, preds)])
     assert (unknown == FREE).mean() > 0.2  # measured 0.40
-    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.14 (0.16 in the true layouts)
+    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.15 (0.16 in the true layouts)
+    assert (unknown >= CATEGORY_BASE).mean() > 0.01  # measured 0.05: it draws objects, not only walls
 
 
-def test_completion_beats_leaving_the_unknown_unknown(completions):
-    """Cell accuracy of unknown / free / obstacle on the unknown cells, against the true layout
-    (measured 0.48 vs 0.37 when they stay unknown; filling them as free scores 0.47)."""
-    _, inputs, truths, preds = completions
-    region = [i == UNKNOWN for i in inputs]
-    acc = np.mean([(_structure(p)[m] == _structure(t)[m]).mean() for p, t, m in zip(preds, truths, region)])
-    acc_unknown = np.mean([(_structure(t)[m] == UNKNOWN).mean() for t, m in zip(truths, region)])
-    assert acc > acc_unknown + 0.05, (acc, acc_unknown)
+def _structure_accuracy(preds, truths, regions):
+    return np.mean([(_structure(p)[m] == _structure(t)[m]).mean() for p, t, m in zip(preds, truths, regions)])
+
+
+def test_completion_beats_leaving_the_unknown_unknown_and_filling_it_as_free(completions):
+    """Cell accuracy of unknown / free / obstacle on every unknown cell, against the true layout
+    (outside the house is unknown there). Measured: one sample 0.50, the posterior mode 0.61;
+    leaving the cells unknown 0.37, filling them as free 0.47."""
+    _, inputs, truths, preds, modes = completions
+    regions = [i == UNKNOWN for i in inputs]
+    sample, mode = _structure_accuracy(preds, truths, regions), _structure_accuracy(modes, truths, regions)
+    as_unknown = np.mean([(_structure(t)[m] == UNKNOWN).mean() for t, m in zip(truths, regions)])
+    as_free = np.mean([(_structure(t)[m] == FREE).mean() for t, m in zip(truths, regions)])
+    assert sample > as_unknown + 0.05, (sample, as_unknown)
+    assert mode > as_free + 0.05, (mode, as_free)
