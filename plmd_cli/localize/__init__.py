@@ -10,9 +10,10 @@ from plmd_cli.localize.cluster import (
     localize,
     localize_goal,
     localize_probability,
+    probable_goal_pixels,
 )
 
 __all__ = [
     "ClusterWeights", "GoalCandidate", "LocalizationResult", "LocalizeConfig", "ProbabilityConfig",
-    "goal_pixel_mask", "localize", "localize_goal", "localize_probability",
+    "goal_pixel_mask", "localize", "localize_goal", "localize_probability", "probable_goal_pixels",
 ]

@@ -238,8 +238,6 @@ def localize_probability(
 ) -> LocalizationResult:
     """Localize `goal` from its probability map (H, W) in [0, 1], or from a per-category stack
     (n, H, W) in palette order; see the module docstring."""
-    from scipy import ndimage
-
     palette = load_palette(palette)
     category = palette.category_index(goal)
     p = np.asarray(probability, dtype=np.float32)
@@ -249,10 +247,20 @@ def localize_probability(
         p = p[category]
     if p.ndim != 2:
         raise PlmdError(f"expected a probability map (H, W) or a stack (n, H, W), got shape {p.shape}.")
+    mask, smooth = probable_goal_pixels(p, prob)
+    return _localize_mask(mask, smooth, goal, category, reference_rc, weights, config, grid)
+
+
+def probable_goal_pixels(probability: np.ndarray, prob: ProbabilityConfig = ProbabilityConfig()):
+    """The goal pixels of a probability map (H, W): its smoothed value at least `relative` x its
+    maximum and at least `floor`. Returns (mask, smoothed map)."""
+    from scipy import ndimage
+
+    p = np.asarray(probability, dtype=np.float32)
     smooth = ndimage.gaussian_filter(p, prob.smooth_cells) if prob.smooth_cells > 0 else p
     top = float(smooth.max()) if smooth.size else 0.0
     mask = (smooth >= max(prob.relative * top, prob.floor)) if top > 0 else np.zeros(p.shape, bool)
-    return _localize_mask(mask, smooth, goal, category, reference_rc, weights, config, grid)
+    return mask, smooth
 
 
 def _localize_mask(mask, mass, goal, category, reference_rc, weights, config, grid) -> LocalizationResult:

@@ -3,8 +3,9 @@
 Diffuse@[start, every]: at global steps start, start + every, ... the robot's own label map goes
 to the Completer (which crops the observed region with a margin, resizes it to the model
 resolution, runs the two chains and pastes the prediction into the unknown cells only). The
-goal category's per-category probabilities from `complete_with_probabilities` are clustered by
-`localize` (HDBSCAN, density / size / distance weights; distance measured from the robot); the
+goal category's probabilities from `complete_with_probabilities` are clustered by
+`localize_probability` (its probable pixels, then HDBSCAN with density / size / distance
+weights; distance measured from the robot); the
 best cluster's core becomes the robot's goal CANDIDATE, which outranks the strategy's own
 exploration goal until it is reached, seen to be something else, or replaced at the next call.
 No valid cluster: the base strategy decides. Either way the completed map stays available to the
@@ -86,7 +87,7 @@ class PlmdAssist:
         self.seconds += time.perf_counter() - t0
 
     def _complete(self, robot) -> None:
-        from plmd_cli.localize import ClusterWeights, localize
+        from plmd_cli.localize import ClusterWeights, localize_probability, probable_goal_pixels
 
         cfg = self.config
         completer = get_completer(cfg.checkpoint, cfg.device, robot.palette)
@@ -100,16 +101,17 @@ class PlmdAssist:
         self.probabilities = goal_p
         self.candidate, self.clusters = None, []
         cells_per_m = 1.0 / robot.grid.metres_per_pixel
+        # The goal pixels are where the goal is likely, relative to the map's most likely place (a
+        # categorical model's probabilities are soft: a fixed 0.5 would keep nothing).
         if cfg.clustering:
-            probs[robot.goal.index] = goal_p
-            result = localize(probs, robot.palette, robot.goal.category, reference_rc=robot.cell,
-                              weights=ClusterWeights(*cfg.weights), grid=robot.grid)
+            result = localize_probability(goal_p, robot.palette, robot.goal.category, reference_rc=robot.cell,
+                                          weights=ClusterWeights(*cfg.weights), grid=robot.grid)
             self.clusters = result.candidates
             if result.best is not None:
                 core = np.array([[result.best.row, result.best.col]])
                 self.candidate = Target(CANDIDATE, core, cfg.candidate_radius_m * cells_per_m, "plmd")
-        else:  # ablation "w/o clustering": every predicted goal pixel is a goal
-            cells = np.argwhere(goal_p > 0.5)
+        else:  # ablation "w/o clustering": every probable goal pixel is a goal
+            cells = np.argwhere(probable_goal_pixels(goal_p)[0])
             if len(cells) >= cfg.min_goal_pixels:
                 self.candidate = Target(CANDIDATE, cells, cfg.candidate_radius_m * cells_per_m, "plmd")
         if self.candidate is not None:

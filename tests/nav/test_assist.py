@@ -30,6 +30,18 @@ def tiny_checkpoint(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def tiny_categorical_checkpoint(tiny_checkpoint):
+    """The same data, a categorical head: soft class probabilities, as the shipped model gives."""
+    from plmd_cli.diffusion.train import TrainConfig, train
+
+    data = tiny_checkpoint.parent / "ds16"
+    out = tiny_checkpoint.parent / "ck-categorical"
+    train(TrainConfig.from_flat(data=str(data), out=str(out), arch="tiny", T=10, steps=3, batch_size=2, head="categorical",
+                                ckpt_every=10**6, val_every=10**6, val_steps=2, precision="fp32"))
+    return out
+
+
+@pytest.fixture(scope="module")
 def split_room():
     return room_scene(width=6.0, depth=4.0, objects=(("chair", 5.0, 3.2),), split_at=3.0, door=(0.2, 1.4))
 
@@ -48,6 +60,16 @@ def test_the_assist_runs_its_schedule(tiny_checkpoint, split_room):
     assert rec["plmd"] and rec["plmd_calls"] >= 1 and rec["plmd_calls"] + rec["plmd_skipped"] == len(due)
     assert rec["plmd_s"] > 0 and rec["plmd_s"] < rec["wall_s"]
     assert len(assist._COMPLETERS) == 1  # loaded once per process, whatever the number of calls
+
+
+def test_soft_probabilities_still_give_a_goal_candidate(tiny_categorical_checkpoint, split_room):
+    """A categorical head's goal probability is nowhere near 1; candidates come from where it is
+    likely relative to the rest of the map (a fixed 0.5 threshold once kept nothing)."""
+    for clustering in (True, False):
+        cfg = AssistConfig(checkpoint=str(tiny_categorical_checkpoint), diffuse=(2, 5), steps=3, clustering=clustering)
+        rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(semantics="gt", max_steps=12), cfg,
+                          scene=split_room)
+        assert rec["plmd_calls"] >= 1 and rec["plmd_candidates"] >= 1, (clustering, rec)
 
 
 @pytest.mark.parametrize("options", [dict(clustering=False), dict(image_replacement=True), dict(weights=(0.0, 1.0, 0.0))])
