@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 import time
 
@@ -60,7 +61,7 @@ def main() -> None:
             sec = (timed[-1] - timed[0]) / (len(timed) - 1)
             results.append({"arch": arch, "head": head, "precision": precision, "variant": variant,
                             "seconds_per_step": round(sec, 4), "samples_per_s": round(args.batch / sec, 2)})
-            print(json.dumps(results[-1]), flush=True)
+            print(json.dumps(results[-1]), file=sys.stderr, flush=True)  # progress; stdout is one document
     print(json.dumps({"benchmark": "train_speed", "resolution": args.resolution, "batch": args.batch,
                       "threads": args.threads, "cpu_bf16": cpu_supports_bf16(), "results": results}, indent=2))
 
