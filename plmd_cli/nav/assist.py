@@ -87,7 +87,11 @@ class PlmdAssist:
         self.seconds += time.perf_counter() - t0
 
     def _complete(self, robot) -> None:
-        from plmd_cli.localize import ClusterWeights, localize_probability, probable_goal_pixels
+        from plmd_cli.localize import (
+            ClusterWeights,
+            localize_probability,
+            probable_goal_pixels,
+        )
 
         cfg = self.config
         completer = get_completer(cfg.checkpoint, cfg.device, robot.palette)
