@@ -16,8 +16,8 @@ done
 nav() { local t=$1; shift; plmd navigate --task "$t" --episodes $EP/$t/episodes.json.gz --num-episodes "$N" --seed "$SEED" "$@"; }
 if [[ $WHICH != plmd ]]; then
   for s in fbe prior oracle-map; do nav on --strategy $s --out runs/nav/on-$s; done
-  nav iin --strategy iin --out runs/nav/iin-iin
-  nav mron --strategy mcoconav --out runs/nav/mron-mcoconav
+  for s in iin oracle-map; do nav iin --strategy $s --out runs/nav/iin-$s; done
+  for s in mcoconav oracle-map; do nav mron --strategy $s --out runs/nav/mron-$s; done
 fi
 if [[ $WHICH != base ]]; then
   nav on --strategy fbe --plmd $CKPT --out runs/nav/on-fbe-plmd

@@ -34,8 +34,13 @@ for pair in plmd-deep:plmd-deep-h420 oneshot-deep:oneshot-deep-h420; do
 done
 
 # 5. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run;
-#    then the same model as a vote of 5 samples and at T = 100 on the first 120 pairs.
+#    then the same model at T = 100 steps (first 120 pairs) and as a vote of 5 samples (first 60).
 EVAL=(--data runs/data-h60 --checkpoint checkpoints/plmd-deep-h420 --split val)
 plmd evaluate "${EVAL[@]}" --oneshot checkpoints/oneshot-deep-h420 --out runs/eval-default
-plmd evaluate "${EVAL[@]}" --variants plmd --samples 5 --limit 120 --out runs/eval-k5
-plmd evaluate "${EVAL[@]}" --variants plmd --steps 100 --limit 120 --out runs/eval-t100
+plmd evaluate "${EVAL[@]}" --variants plmd,plmd_mode --steps 100 --limit 120 --out runs/eval-t100
+plmd evaluate "${EVAL[@]}" --variants plmd,plmd_mode --samples 5 --limit 60 --out runs/eval-k5
+
+# 6. Navigation with and without the shipped model (50 held-out episodes per task), then copy the
+#    records into results/ for `plmd report ... --runs results`.
+N=50 scripts/nav_table.sh
+scripts/publish_results.sh
