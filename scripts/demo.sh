@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the embedded default, end to end (`make demo` runs this inside .venv):
 # houses -> exploration dataset -> completion with the shipped model -> goal localization ->
-# evaluation against baselines. About 40 s on 2 CPU cores (measured 37 s with the deep default model).
+# evaluation against baselines. About 30 s on 2 CPU cores (measured 29 s with the deep default model).
 set -euo pipefail
 OUT=${PLMD_DEMO_OUT:-runs/demo}
 CKPT=${PLMD_CHECKPOINT:-checkpoints/plmd-deep-h420}
