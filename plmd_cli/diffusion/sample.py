@@ -145,6 +145,7 @@ def predict_labels(model: PlmdModel, inp: torch.Tensor, steps=None, sampler="sde
     extras["label_probs"], the first step's belief over every label (label_probabilities).
     """
     codec, spec = model.codec, model.cfg.spec
+    wanted = extras is not None  # label_probs only for a caller that reads them
     extras = {} if extras is None else extras
     if spec.oneshot:
         probs = oneshot_probabilities(model, codec.main(inp))
@@ -155,7 +156,8 @@ def predict_labels(model: PlmdModel, inp: torch.Tensor, steps=None, sampler="sde
     mu_guide = None if mu_guide is None else mu_guide.contiguous(memory_format=torch.channels_last)
     x, c = sample_chains(model, mu_main, mu_guide, steps, sampler, generator, extras=extras)
     if model.cfg.categorical:
-        extras["label_probs"] = label_probabilities(model, extras["probs"], extras.get("guide_probs"))
+        if wanted:
+            extras["label_probs"] = label_probabilities(model, extras["probs"], extras.get("guide_probs"))
         main = codec.candidates[spec.main][1].to(inp.device)[extras["main_last"].argmax(1)]
         if spec.guide == "obstacle":
             guide = codec.candidates["obstacle"][1].to(inp.device)[extras["guide_last"].argmax(1)]

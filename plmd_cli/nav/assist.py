@@ -5,9 +5,9 @@ to the Completer (which crops the observed region with a margin, resizes it to t
 resolution, runs the two chains and pastes the prediction into the unknown cells only). The
 goal category's probabilities from `complete_with_probabilities` are clustered by
 `localize_probability` (its probable pixels, then HDBSCAN with density / size / distance
-weights; distance measured from the robot); the
-best cluster's core becomes the robot's goal CANDIDATE, which outranks the strategy's own
-exploration goal until it is reached, seen to be something else, or replaced at the next call.
+weights; distance measured from the robot); the best cluster's core becomes the robot's goal
+CANDIDATE, which outranks the strategy's own exploration goal until it is reached, seen to be
+something else, or replaced at the next call.
 No valid cluster: the base strategy decides. Either way the completed map stays available to the
 base strategy's scorer (Robot.context_labels: frontiers scored on the completed map) and, with
 `image_replacement`, to everything the strategy reads.
@@ -39,9 +39,8 @@ def get_completer(checkpoint: str, device: str = "cpu", palette=None):
     """The Completer of a checkpoint, loaded at most once per process."""
     key = (str(Path(checkpoint).resolve()), device)
     if key not in _COMPLETERS:
-        from plmd_cli.diffusion.complete import (
-            Completer,  # imports torch: the one place nav/ needs it
-        )
+        # imports torch: the one place nav/ needs it
+        from plmd_cli.diffusion.complete import Completer
 
         _COMPLETERS[key] = Completer.load(checkpoint, device=device, palette=palette)
     return _COMPLETERS[key]
