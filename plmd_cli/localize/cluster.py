@@ -39,13 +39,7 @@ Clustering details:
 - The core point is the member pixel nearest the cluster's centroid, so it always lies inside the
   cluster (a centroid of a C-shaped cluster may not).
 
-From probabilities (`localize_probability`): a completion commits to one layout, and the goal
-object in it is one guess among many; a per-category probability map (a categorical head's
-softmax, or the frequency of the category over K completions) says where the goal is likely
-over all of them. Its goal pixels are the cells whose probability, smoothed with a Gaussian of
-`smooth_cells`, reaches `relative` x its maximum (and at least `floor`); they are clustered as
-above, and the size term counts the probability mass of a cluster instead of its pixels, so a
-small, confident blob beats a large, doubtful one.
+Probability maps have their own route: localize/probability.py.
 """
 
 from __future__ import annotations
@@ -114,8 +108,8 @@ class GoalCandidate:
     world_xy: tuple[float, float] | None
     score: float
     terms: dict[str, float | None]
-    size: int  # member pixels
-    density: float  # raw: members / convex-hull area, in (0, 1]
+    size: int  # member pixels (probability peaks: the cells within reach)
+    density: float  # raw: members / convex-hull area, in (0, 1] (probability peaks: mean goal probability within reach)
     distance: float | None  # cells from the reference point to the core point
     cluster_id: int = 0  # index into LocalizationResult.cluster_map (== rank)
 
@@ -216,56 +210,11 @@ def localize(
     palette = load_palette(palette)
     category = palette.category_index(goal)
     mask = goal_pixel_mask(labels_or_lp, category)
-    return _localize_mask(mask, None, goal, category, reference_rc, weights, config, grid)
+    return _localize_mask(mask, goal, category, reference_rc, weights, config, grid)
 
 
-@dataclass(frozen=True)
-class ProbabilityConfig:
-    smooth_cells: float = 2.0  # Gaussian sigma in cells (0.1 m at 5 cm): one object's spread
-    relative: float = 0.5  # goal pixels: smoothed probability >= relative x its maximum ...
-    floor: float = 0.02  # ... and >= floor (a map where the goal is nowhere likely has no goal)
-
-
-def localize_probability(
-    probability: np.ndarray,
-    palette: Palette | str,
-    goal: str,
-    reference_rc: tuple[float, float] | None = None,
-    weights: ClusterWeights = ClusterWeights(),
-    config: LocalizeConfig = LocalizeConfig(),
-    grid: GridSpec | None = None,
-    prob: ProbabilityConfig = ProbabilityConfig(),
-) -> LocalizationResult:
-    """Localize `goal` from its probability map (H, W) in [0, 1], or from a per-category stack
-    (n, H, W) in palette order; see the module docstring."""
-    palette = load_palette(palette)
-    category = palette.category_index(goal)
-    p = np.asarray(probability, dtype=np.float32)
-    if p.ndim == 3:
-        if category >= p.shape[0]:
-            raise PlmdError(f"the probability stack has {p.shape[0]} channels, too few for category #{category}.")
-        p = p[category]
-    if p.ndim != 2:
-        raise PlmdError(f"expected a probability map (H, W) or a stack (n, H, W), got shape {p.shape}.")
-    mask, smooth = probable_goal_pixels(p, prob)
-    return _localize_mask(mask, smooth, goal, category, reference_rc, weights, config, grid)
-
-
-def probable_goal_pixels(probability: np.ndarray, prob: ProbabilityConfig = ProbabilityConfig()):
-    """The goal pixels of a probability map (H, W): its smoothed value at least `relative` x its
-    maximum and at least `floor`. Returns (mask, smoothed map)."""
-    from scipy import ndimage
-
-    p = np.asarray(probability, dtype=np.float32)
-    smooth = ndimage.gaussian_filter(p, prob.smooth_cells) if prob.smooth_cells > 0 else p
-    top = float(smooth.max()) if smooth.size else 0.0
-    mask = (smooth >= max(prob.relative * top, prob.floor)) if top > 0 else np.zeros(p.shape, bool)
-    return mask, smooth
-
-
-def _localize_mask(mask, mass, goal, category, reference_rc, weights, config, grid) -> LocalizationResult:
-    """Cluster the goal pixels `mask` and rank the clusters; `mass` (H, W) makes the size term a
-    probability mass instead of a pixel count."""
+def _localize_mask(mask, goal, category, reference_rc, weights, config, grid) -> LocalizationResult:
+    """Cluster the goal pixels `mask` and rank the clusters."""
     h, w = mask.shape
     cluster_map = np.full((h, w), NOT_GOAL, dtype=np.int32)
     rows, cols = np.nonzero(mask)
@@ -295,19 +244,18 @@ def _localize_mask(mask, mass, goal, category, reference_rc, weights, config, gr
         if density < config.min_density:
             continue
         distance = None if reference_rc is None else float(np.hypot(*(np.asarray(core_rc) - ref)))
-        weight = float(mass[r, c].sum()) if mass is not None else float(size)
-        raw.append((member, core_rc, size, density, distance, weight))
+        raw.append((member, core_rc, size, density, distance))
     if not raw:
         return result
 
-    max_weight = max(x[5] for x in raw)
+    max_size = max(x[2] for x in raw)
     max_density = max(x[3] for x in raw)
     used = weights.density + weights.size + (weights.distance if reference_rc is not None else 0.0)
     scored = []
-    for member, core_rc, size, density, distance, weight in raw:
+    for member, core_rc, size, density, distance in raw:
         terms: dict[str, float | None] = {
             "density": density / max_density,
-            "size": weight / max_weight if max_weight > 0 else 0.0,
+            "size": size / max_size,
             "distance": None if distance is None else max(0.0, 1.0 - distance / diagonal),
         }
         total = weights.density * terms["density"] + weights.size * terms["size"]

@@ -3,12 +3,11 @@
 Diffuse@[start, every]: at global steps start, start + every, ... the robot's own label map goes
 to the Completer (which crops the observed region with a margin, resizes it to the model
 resolution, runs the two chains and pastes the prediction into the unknown cells only). The
-goal category's probabilities from `complete_with_probabilities` are clustered by
-`localize_probability` (its probable pixels, then HDBSCAN with density / size / distance
-weights; distance measured from the robot); the best cluster's core becomes the robot's goal
-CANDIDATE, which outranks the strategy's own exploration goal until it is reached, seen to be
+goal category's probabilities from `complete_with_probabilities` go to `localize_probability`
+(the places with the most goal probability within 1 m, ranked with the distance weight measured
+from the robot); the best place becomes the robot's goal CANDIDATE, which outranks the strategy's own exploration goal until it is reached, seen to be
 something else, or replaced at the next call.
-No valid cluster: the base strategy decides. Either way the completed map stays available to the
+No likely place: the base strategy decides. Either way the completed map stays available to the
 base strategy's scorer (Robot.context_labels: frontiers scored on the completed map) and, with
 `image_replacement`, to everything the strategy reads.
 
@@ -104,8 +103,6 @@ class PlmdAssist:
         self.probabilities = goal_p
         self.candidate, self.clusters = None, []
         cells_per_m = 1.0 / robot.grid.metres_per_pixel
-        # The goal pixels are where the goal is likely, relative to the map's most likely place (a
-        # categorical model's probabilities are soft: a fixed 0.5 would keep nothing).
         if cfg.clustering:
             result = localize_probability(goal_p, robot.palette, robot.goal.category, reference_rc=robot.cell,
                                           weights=ClusterWeights(*cfg.weights), grid=robot.grid)
@@ -113,7 +110,7 @@ class PlmdAssist:
             if result.best is not None:
                 core = np.array([[result.best.row, result.best.col]])
                 self.candidate = Target(CANDIDATE, core, cfg.candidate_radius_m * cells_per_m, "plmd")
-        else:  # ablation "w/o clustering": every probable goal pixel is a goal
+        else:  # ablation "w/o clustering": every probable goal pixel (relative to the most likely) is a goal
             cells = np.argwhere(probable_goal_pixels(goal_p)[0])
             if len(cells) >= cfg.min_goal_pixels:
                 self.candidate = Target(CANDIDATE, cells, cfg.candidate_radius_m * cells_per_m, "plmd")

@@ -146,7 +146,7 @@ class AssistConfig:
     diffuse: tuple[int, int] = (100, 50)  # global steps: first completion, then every
     steps: int | None = None  # reverse sampling steps (None: the checkpoint's default steps, else its T)
     samples: int = 1
-    clustering: bool = True  # False: every predicted goal pixel is a goal (no HDBSCAN)
+    clustering: bool = True  # False: every probable goal pixel is a goal (the paper's "w/o clustering")
     image_replacement: bool = False  # the base strategy reads the completed map wherever its own is unknown
     weights: tuple[float, float, float] = (0.5, 0.4, 0.1)  # cluster density / size / distance
     min_goal_pixels: int = 10  # without clustering: fewer predicted goal pixels than this is no goal

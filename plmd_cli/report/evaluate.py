@@ -26,8 +26,9 @@ saw cannot be judged). Metrics: see report/metrics.py. Goal hit rate: for each g
 (default the HM3D ObjectNav six) that the reference holds but the input does not show, the best
 localization candidate on the prediction must lie within 1 m of a reference cell of the category;
 no candidate counts as a miss. Learned variants are scored a second way too (goal_hit_rate_prob):
-the best candidate of their per-category probability map (localize_probability), which is where
-the goal is likely over all completions, not where one completion drew it.
+the best candidate of their per-category probability map (localize_probability: the cell with the
+most goal probability within the hit radius), which is where the goal is likely over all
+completions, not where one completion drew it.
 
 Outputs in the run folder: config.json, pairs.jsonl (one record per pair, appended, so an
 interrupted run resumes), evaluation.json (config, aggregates, per-pair records; for `report`),
@@ -53,7 +54,7 @@ from plmd_cli.core.provenance import provenance
 from plmd_cli.diffusion.checkpoint import checkpoint_identity
 from plmd_cli.diffusion.config import SAMPLERS, check_choice
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
-from plmd_cli.localize import LocalizeConfig, localize, localize_probability
+from plmd_cli.localize import LocalizeConfig, ProbabilityConfig, localize, localize_probability
 from plmd_cli.data.store import Dataset, open_dataset
 from plmd_cli.report.metrics import (
     BOUNDARY_TOLERANCE,
@@ -194,7 +195,9 @@ def goal_hits(pred, trials: dict, ref, palette, metres_per_pixel, cfg: EvaluateC
         if probs is None:
             res = localize(pred, palette, name, config=lcfg)
         else:
-            res = localize_probability(probs, palette, name, config=lcfg)
+            # Always a guess (floor 0), as the chance row makes one: a shy model is not a better one.
+            res = localize_probability(probs, palette, name, metres_per_pixel=metres_per_pixel,
+                                       prob=ProbabilityConfig(radius_m=cfg.hit_radius_m, floor=0.0))
         best = (res.best.row, res.best.col) if res.best else None
         out[name] = bool(goal_hit(best, ref, lab, metres_per_pixel, cfg.hit_radius_m))
     return out

@@ -166,18 +166,3 @@ def test_bad_inputs_raise_plmd_error():
         ClusterWeights(-1, 0.5, 0.5)
     with pytest.raises(PlmdError):
         localize_goal(np.zeros((2, 2, 2, 2)), PAL, "bed")
-
-
-def test_probability_localization_prefers_the_likely_blob_and_finds_nothing_in_an_empty_map():
-    from plmd_cli.localize import localize_probability
-
-    k = PAL.category_index("bed")
-    prob = np.zeros((PAL.n, 80, 80), np.float32)
-    prob[k, 10:40, 10:40] = 0.05  # a large region where a bed is possible ...
-    prob[k, 60:66, 60:66] = 0.9  # ... and a small one where it is almost sure
-    best = localize_probability(prob, PAL, "bed").best
-    assert best is not None and 58 <= best.row <= 68 and 58 <= best.col <= 68
-    assert localize_probability(prob[k], PAL, "bed").best == best  # one (H, W) map works alike
-    assert localize_probability(np.zeros((80, 80), np.float32), PAL, "bed").candidates == []
-    # Below the floor nothing is a goal, however flat the map.
-    assert localize_probability(np.full((80, 80), 0.01, np.float32), PAL, "bed").candidates == []
