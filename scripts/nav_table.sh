@@ -5,6 +5,7 @@
 #   scripts/nav_table.sh            everything
 #   scripts/nav_table.sh base       only the runs without PLMD (they need no checkpoint)
 #   scripts/nav_table.sh plmd       only the PLMD-assisted runs
+#   scripts/nav_table.sh ablations  the ablations of `plmd report ablations` (ObjectNav, prior + PLMD)
 set -euo pipefail
 export PATH="$(pwd)/.venv/bin:$PATH" OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 N=${N:-50}; SEED=${SEED:-1}; CKPT=${CKPT:-}   # CKPT empty: the shipped checkpoint
@@ -18,6 +19,13 @@ if [[ $WHICH != plmd ]]; then
   for s in fbe prior oracle-map; do nav on --strategy $s --out runs/nav/on-$s; done
   for s in iin oracle-map; do nav iin --strategy $s --out runs/nav/iin-$s; done
   for s in mcoconav oracle-map; do nav mron --strategy $s --out runs/nav/mron-$s; done
+fi
+if [[ $WHICH == ablations ]]; then
+  nav on --strategy prior --plmd $CKPT --no-clustering --out runs/nav/on-prior-plmd-noclustering
+  nav on --strategy prior --plmd $CKPT --image-replacement --out runs/nav/on-prior-plmd-imagereplacement
+  nav on --strategy prior --plmd $CKPT --diffuse-steps 100 --out runs/nav/on-prior-plmd-T100
+  plmd report ablations --runs runs/nav
+  exit 0
 fi
 if [[ $WHICH != base ]]; then
   nav on --strategy fbe --plmd $CKPT --out runs/nav/on-fbe-plmd

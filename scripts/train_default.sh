@@ -43,4 +43,5 @@ plmd evaluate "${EVAL[@]}" --variants plmd,plmd_mode --samples 5 --limit 60 --ou
 # 6. Navigation with and without the shipped model (50 held-out episodes per task), then copy the
 #    records into results/ for `plmd report ... --runs results`.
 N=50 scripts/nav_table.sh
+N=50 scripts/nav_table.sh ablations
 scripts/publish_results.sh

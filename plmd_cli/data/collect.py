@@ -1,5 +1,8 @@
 """`plmd collect`: explore scenes with FBE and write the label-map dataset (paper 3.2, A.5).
 
+`--explorer paths2d` replaces the rendered FBE episode by shortest-path walks with 2-D ray-cast
+views of the true map (data/paths2d.py): ~15x cheaper, true labels, no rendering.
+
 Per (scene, episode) unit: a random start, F FBE steps, a label-map snapshot every `every` steps;
 the map at step F is the ground truth s_gt/c_gt. Each earlier snapshot t gives the mask m_t (its
 observed cells) and a pair (input = m_t * target, target), plus the scene's true map cropped and
@@ -21,8 +24,9 @@ import numpy as np
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.pairs import snapshot_pairs, split_by_names, split_by_scene
+from plmd_cli.data.paths2d import path_views_episode
 from plmd_cli.data.store import DatasetWriter
-from plmd_cli.labelmap import load_palette
+from plmd_cli.labelmap import UNKNOWN, load_palette
 from plmd_cli.mapping.explore import ExploreConfig, FrontierExplorer, explored_fraction, run_exploration
 from plmd_cli.mapping.mapper import MapperConfig, SemanticMapper
 
@@ -49,6 +53,7 @@ class CollectConfig:
     layout: str | None = None  # layout of .npy/.npz top-down maps in scene_dir (None: detected)
     metres_per_pixel: float | None = None  # cell size of scene_dir maps that state none
     val_scenes: tuple[str, ...] | None = None  # held-out scenes by name (--split-file), else val_fraction
+    explorer: str | None = None  # None / "fbe": rendered FBE episodes; "paths2d": data/paths2d.py
 
     def validate(self) -> None:
         def bad(msg: str) -> None:
@@ -62,6 +67,8 @@ class CollectConfig:
             bad(f"--every must lie in [1, --steps) (got {self.every} with --steps {self.steps}).")
         if not 8 <= self.resolution <= 2048:
             bad(f"--resolution must lie in [8, 2048] (got {self.resolution}); the paper uses 256, plmd 128.")
+        if self.explorer not in (None, *EXPLORERS):
+            bad(f"--explorer must be one of {', '.join(EXPLORERS)} (got '{self.explorer}').")
         if self.semantics not in ("noisy", "gt"):
             bad(f"--semantics must be 'noisy' or 'gt' (got '{self.semantics}').")
         if self.episodes_per_scene < 1:
@@ -84,7 +91,8 @@ class CollectConfig:
         return d
 
 
-LATE_FIELDS = ("layout", "metres_per_pixel", "val_scenes")
+LATE_FIELDS = ("layout", "metres_per_pixel", "val_scenes", "explorer")
+EXPLORERS = ("fbe", "paths2d")
 
 
 # ---- scenes ----------------------------------------------------------------------------------
@@ -200,9 +208,19 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
     unit = unit_name(ref, episode)
     scene = load_ref(ref.source, *_scene_options(cfg))
     steps = set(range(cfg.every, cfg.steps + 1, cfg.every)) | {cfg.steps}
-    mapper, snaps, _start = explore_episode(cfg, scene, [cfg.seed, ref.index, episode], steps)
-    target = mapper.labels()
     truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
+    seed_key = [cfg.seed, ref.index, episode]
+    explored = None
+    if cfg.explorer == "paths2d":
+        seen, final = path_views_episode(scene, truth, np.random.default_rng(seed_key), cfg.steps, steps)
+        snaps = {t: np.where(m, truth, UNKNOWN).astype(np.int16) for t, m in seen.items()}
+        target = np.where(final, truth, UNKNOWN).astype(np.int16)
+        explored = float((final & scene.navigable).sum() / max(1, int(scene.navigable.sum())))
+    else:
+        mapper, snaps, _start = explore_episode(cfg, scene, seed_key, steps)
+        target = mapper.labels()
+        nav = getattr(scene, "navigable", None)
+        explored = explored_fraction(mapper, nav) if nav is not None else None
     writer.write_episode_map(unit, "final", target)
     writer.write_episode_map(unit, "truth", truth)
     base = {"split": split, "scene": ref.name, "episode": episode}
@@ -211,9 +229,7 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
         records += snapshot_pairs(writer, unit, t, snaps[t], target, truth, cfg,
                                   [cfg.seed, ref.index, episode, t], base, scene.grid.metres_per_pixel)
     writer.finish_unit(unit, records)
-    nav = getattr(scene, "navigable", None)
-    return {"unit": unit, "pairs": len(records),
-            "explored_fraction": explored_fraction(mapper, nav) if nav is not None else None}
+    return {"unit": unit, "pairs": len(records), "explored_fraction": explored}
 
 
 def _call(fn_and_args):

@@ -20,7 +20,8 @@ def register(app: typer.Typer) -> None:
         steps: Annotated[int, typer.Option("--steps", help="FBE steps per episode (F); the map at step F is the target.")] = 500,
         every: Annotated[int, typer.Option("--every", help="Snapshot interval in steps.")] = 25,
         resolution: Annotated[int, typer.Option("--resolution", help="Pair size in pixels (paper: 256).")] = 128,
-        semantics: Annotated[str, typer.Option("--semantics", help="noisy (segmentation stand-in) or gt.")] = "noisy",
+        semantics: Annotated[str, typer.Option("--semantics", help="noisy (segmentation stand-in) or gt (fbe only).")] = "noisy",
+        explorer: Annotated[str, typer.Option("--explorer", help="fbe: rendered frontier exploration; paths2d: shortest-path walks with 2-D ray-cast views of the true map (PONI-style, ~15x faster, true labels).")] = "fbe",
         palette: Annotated[str, typer.Option("--palette", help="Palette name or JSON file.")] = "plmd",
         episodes_per_scene: Annotated[int, typer.Option("--episodes-per-scene", help="Random starts per scene.")] = 1,
         augment: Annotated[int, typer.Option("--augment", help="Views per snapshot: 1 = unrotated only; each extra view is a random rotation + flip.")] = 1,
@@ -60,6 +61,7 @@ def register(app: typer.Typer) -> None:
                 steps=steps, every=every, resolution=resolution, semantics=semantics, palette=palette,
                 episodes_per_scene=episodes_per_scene, augment=augment, min_pixels=min_pixels,
                 val_fraction=val_fraction, layout=layout, metres_per_pixel=metres_per_pixel, val_scenes=val_scenes,
+                explorer=None if explorer == "fbe" else explorer,  # fbe stays unrecorded: older runs resume
             )
             result = collect(cfg, out, workers=workers,
                              progress=lambda total: progress("collecting episodes", total, disable=json_output),

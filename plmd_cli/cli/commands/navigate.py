@@ -93,7 +93,7 @@ def register(app: typer.Typer) -> None:
         diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
         diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps (default: the checkpoint's default steps; at most its T).")] = None,
         plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
-        no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every predicted goal pixel is a goal (no HDBSCAN).")] = False,
+        no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every probable goal pixel is a goal (no choice of the likeliest place).")] = False,
         image_replacement: Annotated[bool, typer.Option("--image-replacement", help="Ablation: the strategy reads the completed map wherever its own is unknown.")] = False,
         weights: Annotated[str, typer.Option("--weights", help="Cluster weights DENSITY,SIZE,DISTANCE.")] = "0.5,0.4,0.1",
         device: Annotated[str, typer.Option("--device", help="Device of the PLMD model (cpu, cuda, auto).")] = "cpu",
