@@ -104,8 +104,8 @@ def register(app: typer.Typer) -> None:
             trials = max((a["goal_trials"] for a in doc["aggregate"].values()), default=0)
             console.print(f"PSNR in dB on the unknown cells the reference knows (PSNR map: the whole map); acc +out: accuracy on "
                           f"every unknown cell, outside the house included; bF1 tolerance "
-                          f"{doc['boundary_tolerance_cells']} cells; goal hit: best cluster within 1 m of a "
-                          f"hidden goal ({trials} goal(s) hidden from the input).")
+                          f"{doc['boundary_tolerance_cells']} cells; goal hit: the best cluster of the map (prob.: the "
+                          f"most likely place) within 1 m of a hidden goal ({trials} goal(s) hidden from the input).")
             for w in doc.get("warnings", []):
                 console.print(f"[yellow]warning:[/] {w}")
             rate = doc["timing"]["pairs_per_s"]
