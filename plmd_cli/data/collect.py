@@ -201,6 +201,19 @@ def explore_episode(cfg: CollectConfig, scene, episode_seed: list[int],
     return mapper, snaps, start
 
 
+def episode_snapshots(cfg: CollectConfig, scene, truth: np.ndarray, seed_key: list[int], steps: set[int]):
+    """One episode with cfg's explorer: ({step: label map}, the map at the last step, the explored
+    share of the navigable area or None)."""
+    if cfg.explorer == "paths2d":
+        seen, final = path_views_episode(scene, truth, np.random.default_rng(seed_key), cfg.steps, steps)
+        snaps = {t: np.where(m, truth, UNKNOWN).astype(np.int16) for t, m in seen.items()}
+        target = np.where(final, truth, UNKNOWN).astype(np.int16)
+        return snaps, target, float((final & scene.navigable).sum() / max(1, int(scene.navigable.sum())))
+    mapper, snaps, _start = explore_episode(cfg, scene, seed_key, steps)
+    nav = getattr(scene, "navigable", None)
+    return snaps, mapper.labels(), explored_fraction(mapper, nav) if nav is not None else None
+
+
 def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, split: str) -> dict:
     """Explore one episode and write its pairs + shard. Runs in a worker process."""
     palette = load_palette(cfg.palette)
@@ -209,18 +222,7 @@ def collect_unit(cfg: CollectConfig, root: str, ref: SceneRef, episode: int, spl
     scene = load_ref(ref.source, *_scene_options(cfg))
     steps = set(range(cfg.every, cfg.steps + 1, cfg.every)) | {cfg.steps}
     truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
-    seed_key = [cfg.seed, ref.index, episode]
-    explored = None
-    if cfg.explorer == "paths2d":
-        seen, final = path_views_episode(scene, truth, np.random.default_rng(seed_key), cfg.steps, steps)
-        snaps = {t: np.where(m, truth, UNKNOWN).astype(np.int16) for t, m in seen.items()}
-        target = np.where(final, truth, UNKNOWN).astype(np.int16)
-        explored = float((final & scene.navigable).sum() / max(1, int(scene.navigable.sum())))
-    else:
-        mapper, snaps, _start = explore_episode(cfg, scene, seed_key, steps)
-        target = mapper.labels()
-        nav = getattr(scene, "navigable", None)
-        explored = explored_fraction(mapper, nav) if nav is not None else None
+    snaps, target, explored = episode_snapshots(cfg, scene, truth, [cfg.seed, ref.index, episode], steps)
     writer.write_episode_map(unit, "final", target)
     writer.write_episode_map(unit, "truth", truth)
     base = {"split": split, "scene": ref.name, "episode": episode}

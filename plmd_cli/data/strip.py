@@ -1,6 +1,7 @@
-"""A PNG strip of one FBE episode: label-map snapshots at chosen steps beside the true map.
+"""A PNG strip of one collect episode: label-map snapshots at chosen steps beside the true map.
 
     python -m plmd_cli.data.strip --out docs/collect/episode_strip.png [--house 0] [--steps 25 100 250 500]
+                                  [--explorer fbe|paths2d]
 """
 
 from __future__ import annotations
@@ -10,20 +11,21 @@ import argparse
 import numpy as np
 
 from plmd_cli.core.io import atomic_save_png
-from plmd_cli.data.collect import CollectConfig, explore_episode, load_ref
+from plmd_cli.data.collect import CollectConfig, episode_snapshots, load_ref
 from plmd_cli.data.crop import View, make_views
 from plmd_cli.labelmap import labels_to_rgb, load_palette, observed_mask
 
 
 def episode_strip(house: int = 0, steps=(25, 100, 250, 500), seed: int = 0, semantics: str = "noisy",
-                  tile: int = 256, palette_name: str = "plmd") -> tuple[np.ndarray, dict]:
+                  tile: int = 256, palette_name: str = "plmd", explorer: str = "fbe") -> tuple[np.ndarray, dict]:
     from PIL import Image, ImageDraw, ImageFont
 
     palette = load_palette(palette_name)
-    cfg = CollectConfig(seed=seed, steps=max(steps), semantics=semantics, palette=palette_name)
+    cfg = CollectConfig(seed=seed, steps=max(steps), semantics=semantics, palette=palette_name,
+                        explorer=None if explorer == "fbe" else explorer)
     scene = load_ref(f"procedural:{seed + house}")
-    mapper, snaps, _ = explore_episode(cfg, scene, [seed, house, 0], set(steps))
-    truth = scene.topdown_labels(palette)
+    truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
+    snaps, _, _ = episode_snapshots(cfg, scene, truth, [seed, house, 0], set(steps))
     maps = [snaps[s] for s in steps] + [truth]
     views = make_views(maps, observed_mask(truth), View(), tile)
     captions = [f"step {s}" for s in steps] + ["true map"]
@@ -55,8 +57,9 @@ def main() -> None:
     ap.add_argument("--house", type=int, default=0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--steps", type=int, nargs="+", default=[25, 100, 250, 500])
+    ap.add_argument("--explorer", choices=["fbe", "paths2d"], default="fbe")
     args = ap.parse_args()
-    img, info = episode_strip(args.house, tuple(args.steps), args.seed)
+    img, info = episode_strip(args.house, tuple(args.steps), args.seed, explorer=args.explorer)
     atomic_save_png(args.out, img)
     print(info)
 
