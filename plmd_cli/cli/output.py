@@ -115,7 +115,7 @@ def _plain_progress(description: str, total: int | None) -> Iterator[Callable[..
 
     def advance(n: int = 1, status: str | None = None) -> None:
         state["done"] += n
-        if state["base"] is None:
+        if state["base"] is None and n > 0:  # status-only calls (a cache being built) are no work yet
             state["base"] = (state["done"], time.monotonic())
         if status is not None:
             state["status"] = status
