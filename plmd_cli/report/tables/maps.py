@@ -47,7 +47,8 @@ def quality(ctx: Context) -> Table:
     table = Table("quality", "Map quality against the baselines (the README's evaluation table)",
                   "Held-out val pairs, against the reference on the cells unknown in the input that it knows (with the "
                   "true layout: the house); accuracy, all unknown: every unknown cell, the outside included; PSNR in dB "
-                  "(full: the whole map); goal hit: the best goal cluster within 1 m of a hidden goal, over goal trials.",
+                  "(full: the whole map); goal hit: the best goal cluster within 1 m of a hidden goal, over goal trials "
+                  "(probabilities: the place with the most goal probability within 1 m).",
                   ("method",), list(QUALITY_COLUMNS))
     for variant, label in VARIANT_LABELS.items():
         cells = {c.key: ctx.eval_cell(variant, c.key, rate=c.kind == "rate") for c in QUALITY_COLUMNS}
