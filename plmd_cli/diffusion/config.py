@@ -204,7 +204,7 @@ class TrainConfig:
     seed: int = 0
     ckpt_every: int = 500
     val_every: int = 500
-    val_pairs: int = 4
+    val_pairs: int = 16  # spread over the val split: 4 pairs of one house told nothing (issue 11)
     val_steps: int = 25  # sampling steps for the validation PSNR
     resume: bool = False
     max_bad_steps: int = 20  # consecutive non-finite steps before giving up
@@ -229,8 +229,8 @@ class TrainConfig:
     def validate(self) -> "TrainConfig":
         for name, allowed in CHOICES.items():
             check_choice(name.replace("_", "-"), getattr(self, name), allowed)
-        if self.steps < 1 or self.batch_size < 1:
-            raise PlmdError("--steps and --batch-size must be at least 1.")
+        if self.steps < 1 or self.batch_size < 1 or self.val_pairs < 1:
+            raise PlmdError("--steps, --batch-size and --val-pairs must be at least 1.")
         self.model.validate()
         return self
 

@@ -243,11 +243,19 @@ def masked_psnr(pred: torch.Tensor, target: torch.Tensor, unknown: torch.Tensor)
     return float(10 * torch.log10(1.0 / mse.clamp(min=1e-10)))
 
 
+def spread_indices(total: int, k: int) -> list[int]:
+    """k indices spread evenly over range(total), first and last included (all when k >= total)."""
+    if k >= total:
+        return list(range(total))
+    return sorted({int(i) for i in np.linspace(0, total - 1, k).round()})
+
+
 @torch.no_grad()
 def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, device) -> dict:
-    """Loss on the first val pairs at fixed t/noise, and PSNR of full sampling on them."""
-    n = min(cfg.val_pairs, len(ds))
-    pairs = [ds.labels(i) for i in range(n)]
+    """Loss on cfg.val_pairs val pairs at fixed t/noise, and PSNR of full sampling on them. The
+    pairs are spread evenly over the split: its first ones are snapshots of one episode."""
+    pairs = [ds.labels(i) for i in spread_indices(len(ds), cfg.val_pairs)]
+    n = len(pairs)
     target = torch.stack([torch.from_numpy(p[0].astype(np.int64)) for p in pairs]).to(device)
     inp = torch.stack([torch.from_numpy(p[1].astype(np.int64)) for p in pairs]).to(device)
     g = torch.Generator().manual_seed(cfg.seed + 12345)
@@ -267,8 +275,9 @@ def validate(model: PlmdModel, ds: LabelMapPairs, stage: str, cfg: TrainConfig, 
     else:
         labels = predict_labels(model, inp, cfg.val_steps, "sde", gen)
         psnr = masked_psnr(codec.image(labels, "combined"), codec.image(target, "combined"), unknown)
-        preview = torch.cat([codec.image(inp, "combined"), codec.image(labels, "combined"),
-                             codec.image(target, "combined")], dim=3)  # rows: input | prediction | target
+        shown = slice(0, 4)  # rows: input | prediction | target, for the first four
+        preview = torch.cat([codec.image(inp[shown], "combined"), codec.image(labels[shown], "combined"),
+                             codec.image(target[shown], "combined")], dim=3)
         out = {"val_loss": round(loss, 6), "val_psnr": round(psnr, 3)}
         out["_preview"] = (preview.permute(0, 2, 3, 1).reshape(-1, preview.shape[3], 3).cpu().numpy() * 255).round()
         return out

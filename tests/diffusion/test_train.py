@@ -178,3 +178,11 @@ def test_every_variant_and_fusion_trains_and_completes(tiny_dataset, tmp_path, v
     inp = LabelMapPairs(tiny_dataset, split="val").labels(0)[1]
     pred = completer.complete_labels(inp, steps=3)
     np.testing.assert_array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
+
+
+def test_validation_pairs_are_spread_over_the_split():
+    from plmd_cli.diffusion.train import spread_indices
+
+    assert spread_indices(10, 4) == [0, 3, 6, 9]  # not the first four snapshots of one episode
+    assert spread_indices(3, 16) == [0, 1, 2]
+    assert spread_indices(456, 16)[-1] == 455 and len(spread_indices(456, 16)) == 16

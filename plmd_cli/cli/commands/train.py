@@ -51,6 +51,7 @@ def register(app: typer.Typer) -> None:
         ckpt_every: Annotated[int, typer.Option("--ckpt-every", help="Checkpoint every N steps.")] = D["ckpt_every"],
         val_every: Annotated[int, typer.Option("--val-every", help="Validate every N steps.")] = D["val_every"],
         val_steps: Annotated[int, typer.Option("--val-steps", help="Sampling steps for the validation PSNR.")] = D["val_steps"],
+        val_pairs: Annotated[int, typer.Option("--val-pairs", help="Val pairs scored at each validation, spread evenly over the split.")] = D["val_pairs"],
         no_augment: Annotated[bool, typer.Option("--no-augment", help="Disable flip/rot90 augmentation.")] = not D["augment"],
         resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out exactly where it stopped.")] = D["resume"],
         seed: SeedOpt = D["seed"],
