@@ -72,8 +72,6 @@ def localize_probability(
 ) -> LocalizationResult:
     """Localize `goal` from its probability map (H, W) in [0, 1], or from a per-category stack
     (n, H, W) in palette order. The map scale comes from `grid` or `metres_per_pixel`."""
-    from scipy import ndimage
-
     palette = load_palette(palette)
     category = palette.category_index(goal)
     p = np.asarray(probability, dtype=np.float32)
@@ -88,20 +86,7 @@ def localize_probability(
         raise PlmdError("localizing from probabilities needs the map scale (a grid or metres_per_pixel).")
     radius = max(1, int(round(prob.radius_m / scale)))
     disc_cells = float(disk(radius).sum())
-    p = np.clip(p, 0.0, 1.0)
-    mass = reach_mass(p, radius)
-
-    # Every cell whose disc covers a whole blob has the same mass: among those, the tiny second
-    # term picks the one nearest the blob's middle, where a robot should head.
-    open_ = mass + 1e-3 * ndimage.gaussian_filter(p, radius / 2)
-    peaks = []  # (row, col, expected goal cells within reach)
-    while len(peaks) < prob.max_candidates:
-        rc = np.unravel_index(int(np.argmax(open_)), open_.shape)
-        value = float(mass[rc])
-        if not np.isfinite(open_[rc]) or value <= 0 or value / disc_cells < prob.floor:
-            break
-        peaks.append((int(rc[0]), int(rc[1]), value))
-        stamp_disc(open_, rc, 2 * radius, -np.inf)  # the next candidate is another place
+    peaks = _reach_peaks(np.clip(p, 0.0, 1.0), radius, prob)
 
     cluster_map = np.full(p.shape, NOT_GOAL, dtype=np.int32)
     result = LocalizationResult(goal, category, 0, [], cluster_map)
@@ -125,6 +110,27 @@ def localize_probability(
             density=value / disc_cells, distance=distance, cluster_id=rank))
     result.goal_pixels = int((cluster_map != NOT_GOAL).sum())
     return result
+
+
+def _reach_peaks(p: np.ndarray, radius: int, prob: ProbabilityConfig) -> list[tuple[int, int, float]]:
+    """(row, col, expected goal cells within reach) of the best places, best first, each more
+    than 2 radii from the ones before; none whose disc's mean probability is under prob.floor."""
+    from scipy import ndimage
+
+    mass = reach_mass(p, radius)
+    disc_cells = float(disk(radius).sum())
+    # Every cell whose disc covers a whole blob has the same mass: among those, the tiny second
+    # term picks the one nearest the blob's middle, where a robot should head.
+    open_ = mass + 1e-3 * ndimage.gaussian_filter(p, radius / 2)
+    peaks = []
+    while len(peaks) < prob.max_candidates:
+        rc = np.unravel_index(int(np.argmax(open_)), open_.shape)
+        value = float(mass[rc])
+        if not np.isfinite(open_[rc]) or value <= 0 or value / disc_cells < prob.floor:
+            break
+        peaks.append((int(rc[0]), int(rc[1]), value))
+        stamp_disc(open_, rc, 2 * radius, -np.inf)  # the next candidate is another place
+    return peaks
 
 
 def probable_goal_pixels(probability: np.ndarray, prob: ProbabilityConfig = ProbabilityConfig()):
