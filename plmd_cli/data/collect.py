@@ -53,7 +53,7 @@ class CollectConfig:
     layout: str | None = None  # layout of .npy/.npz top-down maps in scene_dir (None: detected)
     metres_per_pixel: float | None = None  # cell size of scene_dir maps that state none
     val_scenes: tuple[str, ...] | None = None  # held-out scenes by name (--split-file), else val_fraction
-    explorer: str | None = None  # None / "fbe": rendered FBE episodes; "paths2d": data/paths2d.py
+    explorer: str = "fbe"  # "fbe": rendered FBE episodes; "paths2d": data/paths2d.py
 
     def validate(self) -> None:
         def bad(msg: str) -> None:
@@ -67,7 +67,7 @@ class CollectConfig:
             bad(f"--every must lie in [1, --steps) (got {self.every} with --steps {self.steps}).")
         if not 8 <= self.resolution <= 2048:
             bad(f"--resolution must lie in [8, 2048] (got {self.resolution}); the paper uses 256, plmd 128.")
-        if self.explorer not in (None, *EXPLORERS):
+        if self.explorer not in EXPLORERS:
             bad(f"--explorer must be one of {', '.join(EXPLORERS)} (got '{self.explorer}').")
         if self.semantics not in ("noisy", "gt"):
             bad(f"--semantics must be 'noisy' or 'gt' (got '{self.semantics}').")
@@ -85,13 +85,14 @@ class CollectConfig:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        for key in LATE_FIELDS:
-            if d[key] is None:
+        for key, unset in LATE_FIELDS.items():
+            if d[key] == unset:
                 del d[key]
         return d
 
 
-LATE_FIELDS = ("layout", "metres_per_pixel", "val_scenes", "explorer")
+# field -> its value when not set: left out of the recorded config then
+LATE_FIELDS = {"layout": None, "metres_per_pixel": None, "val_scenes": None, "explorer": "fbe"}
 EXPLORERS = ("fbe", "paths2d")
 
 

@@ -21,8 +21,7 @@ def episode_strip(house: int = 0, steps=(25, 100, 250, 500), seed: int = 0, sema
     from PIL import Image, ImageDraw, ImageFont
 
     palette = load_palette(palette_name)
-    cfg = CollectConfig(seed=seed, steps=max(steps), semantics=semantics, palette=palette_name,
-                        explorer=None if explorer == "fbe" else explorer)
+    cfg = CollectConfig(seed=seed, steps=max(steps), semantics=semantics, palette=palette_name, explorer=explorer)
     scene = load_ref(f"procedural:{seed + house}")
     truth = np.asarray(scene.topdown_labels(palette), dtype=np.int16)
     snaps, _, _ = episode_snapshots(cfg, scene, truth, [seed, house, 0], set(steps))

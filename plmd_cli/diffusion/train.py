@@ -247,7 +247,7 @@ def spread_indices(total: int, k: int) -> list[int]:
     """k indices spread evenly over range(total), first and last included (all when k >= total)."""
     if k >= total:
         return list(range(total))
-    return sorted({int(i) for i in np.linspace(0, total - 1, k).round()})
+    return [int(i) for i in np.linspace(0, total - 1, k).round()]  # steps >= 1 apart: distinct
 
 
 @torch.no_grad()

@@ -13,7 +13,7 @@ Why not cluster the probable pixels (the label-map route, cluster.py)? A probabi
 thresholding it at a share of its maximum and ranking HDBSCAN clusters by density and size keeps
 the shape of the most confident blob, not the place with the most probability nearby. On the 371
 goal trials of the 456 held-out val pairs (runs/data-h60, the shipped checkpoints) the best
-candidate hits the goal in 0.194 (PLMD) / 0.183 (oneshot) of the trials this way, against 0.089 /
+candidate hits the goal in 0.194 (PLMD) / 0.181 (oneshot) of the trials this way, against 0.089 /
 0.135 for the clusters and 0.137 / 0.148 for the argmax of the Gaussian-smoothed map (chance 0.086).
 
 Ranking: with a reference point (the robot), the distance term of ClusterWeights keeps its share
@@ -86,7 +86,7 @@ def localize_probability(
         raise PlmdError("localizing from probabilities needs the map scale (a grid or metres_per_pixel).")
     radius = max(1, int(round(prob.radius_m / scale)))
     disc_cells = float(disk(radius).sum())
-    peaks = _reach_peaks(np.clip(p, 0.0, 1.0), radius, prob)
+    peaks = _reach_peaks(np.clip(p, 0.0, 1.0), radius, disc_cells, prob)
 
     cluster_map = np.full(p.shape, NOT_GOAL, dtype=np.int32)
     result = LocalizationResult(goal, category, 0, [], cluster_map)
@@ -112,13 +112,12 @@ def localize_probability(
     return result
 
 
-def _reach_peaks(p: np.ndarray, radius: int, prob: ProbabilityConfig) -> list[tuple[int, int, float]]:
+def _reach_peaks(p: np.ndarray, radius: int, disc_cells: float, prob: ProbabilityConfig) -> list[tuple[int, int, float]]:
     """(row, col, expected goal cells within reach) of the best places, best first, each more
     than 2 radii from the ones before; none whose disc's mean probability is under prob.floor."""
     from scipy import ndimage
 
     mass = reach_mass(p, radius)
-    disc_cells = float(disk(radius).sum())
     # Every cell whose disc covers a whole blob has the same mass: among those, the tiny second
     # term picks the one nearest the blob's middle, where a robot should head.
     open_ = mass + 1e-3 * ndimage.gaussian_filter(p, radius / 2)

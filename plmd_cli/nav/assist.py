@@ -5,8 +5,8 @@ to the Completer (which crops the observed region with a margin, resizes it to t
 resolution, runs the two chains and pastes the prediction into the unknown cells only). The
 goal category's probabilities from `complete_with_probabilities` go to `localize_probability`
 (the places with the most goal probability within 1 m, ranked with the distance weight measured
-from the robot); the best place becomes the robot's goal CANDIDATE, which outranks the strategy's own exploration goal until it is reached, seen to be
-something else, or replaced at the next call.
+from the robot); the best place becomes the robot's goal CANDIDATE, which outranks the strategy's
+own exploration goal until it is reached, seen to be something else, or replaced at the next call.
 No likely place: the base strategy decides. Either way the completed map stays available to the
 base strategy's scorer (Robot.context_labels: frontiers scored on the completed map) and, with
 `image_replacement`, to everything the strategy reads.

@@ -61,7 +61,7 @@ def register(app: typer.Typer) -> None:
                 steps=steps, every=every, resolution=resolution, semantics=semantics, palette=palette,
                 episodes_per_scene=episodes_per_scene, augment=augment, min_pixels=min_pixels,
                 val_fraction=val_fraction, layout=layout, metres_per_pixel=metres_per_pixel, val_scenes=val_scenes,
-                explorer=None if explorer == "fbe" else explorer,  # fbe stays unrecorded: older runs resume
+                explorer=explorer,
             )
             result = collect(cfg, out, workers=workers,
                              progress=lambda total: progress("collecting episodes", total, disable=json_output),
