@@ -40,6 +40,9 @@ class NetConfig:
     fusion: str = "spade"
     fusion_hidden: int = 16
     out_channels: int = 0  # 0 = in_channels (an image); a categorical head outputs one logit per class
+    # Self-conditioning: extra input channels for the net's own previous x0 estimate (its class
+    # probabilities with a categorical head, its x0 image otherwise); 0 = none.
+    cond_channels: int = 0
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -85,7 +88,7 @@ VARIANTS: dict[str, VariantSpec] = {
     "oneshot": VariantSpec(main="combined", guide=None, oneshot=True),
 }
 # Fields older checkpoints lack, with the value they were trained with.
-LEGACY_MODEL_FIELDS = {"head": "image", "default_steps": 0}
+LEGACY_MODEL_FIELDS = {"head": "image", "default_steps": 0, "self_condition": False}
 CHANNELS = {"semantic": 3, "combined": 3, "obstacle": 3, "gray": 1}
 
 
@@ -110,6 +113,10 @@ class ModelConfig:
     # Reverse steps `plmd complete` and the plug-in take when none are given (0 = T): a strided
     # schedule of this many steps, chosen where quality stops improving (see the model card).
     default_steps: int = 0
+    # Self-conditioning (Chen et al., Analog Bits): each reverse step also sees the net's estimate of
+    # x0 from the step before, so later steps refine one coherent layout instead of re-guessing it
+    # from x_t alone. Training feeds a first, gradient-free estimate to half of the batches.
+    self_condition: bool = False
 
     def validate(self) -> "ModelConfig":
         """Every field checked; resolution 0 (a TrainConfig's "the dataset's") passes until resolved."""
@@ -131,6 +138,8 @@ class ModelConfig:
         if self.prediction not in PREDICTIONS:
             raise PlmdError(f"unknown prediction '{self.prediction}'; choose one of {', '.join(PREDICTIONS)}.")
         check_choice("head", self.head, HEADS)
+        if self.self_condition and self.spec.oneshot:
+            raise PlmdError("--self-condition needs a diffusion chain; the oneshot variant predicts in one step.")
         if self.categorical and self.prediction != "x0":
             raise PlmdError("a categorical head predicts x0; it cannot be combined with --prediction noise.")
         return self
@@ -152,13 +161,15 @@ class ModelConfig:
     def guide_net_config(self, n_categories: int) -> NetConfig | None:
         if self.spec.guide is None:
             return None
-        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0,
-                         out_channels=self.out_channels(self.spec.guide, n_categories), **ARCHITECTURES[self.arch])
+        out = self.out_channels(self.spec.guide, n_categories)
+        return NetConfig(in_channels=CHANNELS[self.spec.guide], guide_channels=0, out_channels=out,
+                         cond_channels=out if self.self_condition else 0, **ARCHITECTURES[self.arch])
 
     def main_net_config(self, n_categories: int) -> NetConfig:
         g = CHANNELS[self.spec.guide] if self.spec.guide else 0
-        return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion,
-                         out_channels=self.out_channels(self.spec.main, n_categories), **ARCHITECTURES[self.arch])
+        out = self.out_channels(self.spec.main, n_categories)
+        return NetConfig(in_channels=CHANNELS[self.spec.main], guide_channels=g, fusion=self.fusion, out_channels=out,
+                         cond_channels=out if self.self_condition else 0, **ARCHITECTURES[self.arch])
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -207,6 +218,9 @@ class TrainConfig:
     val_pairs: int = 16  # spread over the val split: 4 pairs of one house told nothing (issue 11)
     val_steps: int = 25  # sampling steps for the validation PSNR
     resume: bool = False
+    # A checkpoint whose weights (EMA) a new run starts from; input channels this run's nets add
+    # (self-conditioning) start at zero, so the start computes exactly what the source did.
+    init_from: str = ""
     max_bad_steps: int = 20  # consecutive non-finite steps before giving up
 
     @classmethod

@@ -127,11 +127,16 @@ class Denoiser(nn.Module):
         if self.categorical:  # derived from the palette: not part of the saved weights
             self.register_buffer("class_colors", class_colors.float(), persistent=False)
 
+    @property
+    def self_conditioned(self) -> bool:
+        return self.unet.cfg.cond_channels > 0
+
     def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None,
-                with_logits: bool = False):
+                with_logits: bool = False, self_cond: torch.Tensor | None = None):
         """The noise estimate of x_t; with `with_logits` also the class logits (None without a
-        categorical head). Logits come out in float32 whatever the autocast precision."""
-        out = self.unet(xt, mu, t, guide).float()
+        categorical head). Logits come out in float32 whatever the autocast precision.
+        `self_cond` is this net's previous estimate (self_cond_signal), None = none yet."""
+        out = self.unet(xt, mu, t, guide, self_cond).float()
         logits = None
         if self.categorical:
             if not torch.is_tensor(t) or t.ndim == 0:
@@ -145,6 +150,16 @@ class Denoiser(nn.Module):
                 t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
             noise = self.sde.noise_from_state(xt.float(), mu.float() + out, mu.float(), t)
         return (noise, logits) if with_logits else noise
+
+    def self_cond_signal(self, xt: torch.Tensor, mu: torch.Tensor, t, noise: torch.Tensor,
+                         logits: torch.Tensor | None) -> torch.Tensor:
+        """What the next call gets as `self_cond`: the class probabilities of a categorical head
+        (a mix of colours would hide which classes are in play), else the x0 the noise implies."""
+        if logits is not None:
+            return logits.softmax(1)
+        if not torch.is_tensor(t) or t.ndim == 0:
+            t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
+        return self.sde.x0_from_noise(xt.float(), noise, mu.float(), t).clamp(0, 1)  # images live in [0, 1]
 
 
 # ---- the bundle --------------------------------------------------------------------------------

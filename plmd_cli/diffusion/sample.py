@@ -49,8 +49,9 @@ def _draw_classes(probs: torch.Tensor, generator) -> torch.Tensor:
     return (cdf < u.to(probs.device)[:, None]).sum(1).clamp(max=probs.shape[1] - 1)
 
 
-def _step(sde, net, x, mu, t, s, sampler, guide, generator):
-    """One reverse step t -> s; returns (x_s, class probabilities of a categorical net or None).
+def _step(sde, net, x, mu, t, s, sampler, guide, generator, self_cond=None):
+    """One reverse step t -> s; returns (x_s, class probabilities of a categorical net or None,
+    the estimate a self-conditioned net gets at the next step or None).
 
     A categorical net's step goes towards one class per pixel drawn from its softmax, not towards
     the softmax mix: the posterior p(x0 | x_t) of a cell is a few separate colours, and the mix of
@@ -60,17 +61,19 @@ def _step(sde, net, x, mu, t, s, sampler, guide, generator):
     the x0 weight of the bridge grows towards t = 0, and later steps correct earlier draws.
     """
     args = (x, mu, t) if guide is None else (x, mu, t, guide)
-    probs = None
+    probs = logits = None
+    kw = {} if self_cond is None else {"self_cond": self_cond}
     if getattr(net, "categorical", False):
-        _, logits = net(*args, with_logits=True)
+        _, logits = net(*args, with_logits=True, **kw)
         probs = logits.softmax(1)
         x0 = net.class_colors[_draw_classes(probs, generator)].permute(0, 3, 1, 2)
         tt = torch.full((x.shape[0],), int(t), device=x.device, dtype=torch.long)
         noise_pred = sde.noise_from_state(x, x0.to(x.dtype), mu, tt)
     else:
-        noise_pred = net(*args)
+        noise_pred = net(*args, **kw)
+    signal = net.self_cond_signal(x, mu, t, noise_pred, logits) if getattr(net, "self_conditioned", False) else None
     z = _randn(x, generator) if sampler == "sde" and s > 0 else None
-    return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0)), probs  # images live in [0, 1]
+    return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0)), probs, signal  # images live in [0, 1]
 
 
 @torch.inference_mode()
@@ -99,10 +102,11 @@ def sample_chains(
     if model.has_guide:
         c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
     grid = timesteps(sde.T, steps)
+    sc_guide = sc_main = None  # self-conditioning: each net's estimate from the step before
     for t, s in zip(grid[:-1], grid[1:]):
         if c is not None:
-            c, guide_probs = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
-        x, main_probs = _step(sde, model.main_net, x, mu_main, t, s, sampler, c, generator)
+            c, guide_probs, sc_guide = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator, sc_guide)
+        x, main_probs, sc_main = _step(sde, model.main_net, x, mu_main, t, s, sampler, c, generator, sc_main)
         if extras is not None and main_probs is not None:
             extras.setdefault("probs", main_probs)
             extras["main_last"] = main_probs
@@ -120,8 +124,9 @@ def sample_guide_chain(model: PlmdModel, mu_guide: torch.Tensor, steps=None, sam
     sde = model.sde
     c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
     grid = timesteps(sde.T, steps)
+    sc = None
     for t, s in zip(grid[:-1], grid[1:]):
-        c, _ = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator)
+        c, _, sc = _step(sde, model.guide_net, c, mu_guide, t, s, sampler, None, generator, sc)
     return c.clamp(0, 1)
 
 

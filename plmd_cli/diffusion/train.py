@@ -52,6 +52,7 @@ from plmd_cli.diffusion.checkpoint import (
     check_palette,
     load_model_state,
     load_train_state,
+    model_state,
     read_checkpoint_config,
     read_weights,
     save_checkpoint,
@@ -119,6 +120,7 @@ class Batch:
     noise_main: torch.Tensor
     noise_guide: torch.Tensor | None
     z_guide: torch.Tensor | None
+    self_cond: bool = False  # this step's nets first estimate x0 without grad, then learn from it
 
 
 def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str, step: int, dist: Dist) -> Batch:
@@ -140,6 +142,8 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
         c_guide = model.codec.luts[model.cfg.spec.guide].shape[1]
         noise_guide = torch.randn((B, c_guide, R, R), generator=g)
         z_guide = torch.randn((B, c_guide, R, R), generator=g)
+    # Drawn last, and only for self-conditioned models, so every other run's batches stay as they were.
+    self_cond = bool(torch.rand((), generator=g) < 0.5) if model.cfg.self_condition else False
     b = B // dist.world
     sl = slice(dist.rank * b, (dist.rank + 1) * b)
     pairs = [ds.labels(int(i)) for i in idx[sl]]
@@ -149,7 +153,7 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
     dev = dist.device
     opt = lambda x: None if x is None else x[sl].to(dev)  # noqa: E731
     return Batch(labels[:, 0].to(dev), labels[:, 1].to(dev), t[sl].to(dev), noise_main[sl].to(dev),
-                 opt(noise_guide), opt(z_guide))
+                 opt(noise_guide), opt(z_guide), self_cond)
 
 
 # ---- losses -----------------------------------------------------------------------------------
@@ -171,7 +175,7 @@ def masked_cross_entropy(logits: torch.Tensor, classes: torch.Tensor, mask: torc
 
 
 def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "x0", norm: str = "l2",
-            head: dict | None = None) -> torch.Tensor:
+            head: dict | None = None, self_cond: bool = False) -> torch.Tensor:
     """Weighted distance between the reverse step at the predicted x0 and x*_{t-1} (module docstring).
 
     Both steps are x*_{t-1}, which is linear in x0, so their difference is b_t (x0_hat - x0) and is
@@ -182,13 +186,22 @@ def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "
 
     A categorical head (`head` = {"colors", "classes", "unknown", "ce_weight"}) has x0_hat =
     softmax @ colors, read straight from its logits, and adds ce_weight x masked_cross_entropy.
+
+    With `self_cond` the net first estimates x0 with no estimate and no gradient, then is trained
+    on the same x_t given that estimate: at sampling time each step gets the previous step's.
     """
     xt = sde.sample_xt(x0, mu, t, noise)
     args = (xt, mu, t) if guide is None else (xt, mu, t, guide)
+    estimate = None
+    if self_cond:
+        with torch.no_grad():
+            first, first_logits = net(*args, with_logits=True)
+            estimate = _denoiser(net).self_cond_signal(xt, mu, t, first, first_logits)
+    kw = {} if estimate is None else {"self_cond": estimate}
     if head is None:
-        x0_hat = sde.x0_from_noise(xt, net(*args).float(), mu, t)
+        x0_hat = sde.x0_from_noise(xt, net(*args, **kw).float(), mu, t)
     else:
-        _, logits = net(*args, with_logits=True)
+        _, logits = net(*args, with_logits=True, **kw)
         x0_hat = torch.einsum("bkhw,kc->bchw", logits.softmax(1), head["colors"])
     power = 2 if norm == "l2" else 1
     err = (x0_hat - x0).abs().pow(power).flatten(1).mean(1)
@@ -200,9 +213,17 @@ def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "
     return loss
 
 
+def _denoiser(net):
+    """The Denoiser inside a DDP wrapper (or the net itself)."""
+    return getattr(net, "module", net)
+
+
 @torch.no_grad()
 def guide_state_for_training(model: PlmdModel, batch: Batch, mode: str) -> torch.Tensor:
-    """c_{tau-1} for the main network (see the module docstring for why `model` is the default)."""
+    """c_{tau-1} for the main network (see the module docstring for why `model` is the default).
+
+    A self-conditioned G_phi takes this step without an estimate of its own (the sampler gives it
+    the previous step's): one pass, not two, for a state that is close either way."""
     sde, codec = model.sde, model.codec
     c0, mu_c = codec.guide(batch.target), codec.guide(batch.input)
     if mode == "marginal":
@@ -227,10 +248,10 @@ def stage_loss(model: PlmdModel, net: Callable, stage: str, batch: Batch, cfg: "
                 "classes": codec.classes(batch.target, kind), "ce_weight": cfg.ce_weight}
     if stage == "obstacle":
         return ml_loss(sde, net, codec.guide(batch.target), codec.guide(batch.input), batch.t, batch.noise_guide,
-                       weighting=cfg.loss_weight, norm=cfg.loss, head=head)
+                       weighting=cfg.loss_weight, norm=cfg.loss, head=head, self_cond=batch.self_cond)
     guide = guide_state_for_training(model, batch, cfg.guide_state) if model.has_guide else None
     return ml_loss(sde, net, codec.main(batch.target), codec.main(batch.input), batch.t, batch.noise_main, guide,
-                   weighting=cfg.loss_weight, norm=cfg.loss, head=head)
+                   weighting=cfg.loss_weight, norm=cfg.loss, head=head, self_cond=batch.self_cond)
 
 
 # ---- validation -------------------------------------------------------------------------------
@@ -314,7 +335,9 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
     ema_model = copy.deepcopy(model)
     start: dict = {}
     stages = cfg.stages()
-    if cfg.resume or (stages == ["semantic"] and model.has_guide):
+    if cfg.init_from and not (out / "config.json").exists():
+        summary = _init_from(Path(cfg.init_from), model, ema_model, summary, stages)
+    elif cfg.resume or (stages == ["semantic"] and model.has_guide):
         summary, start = _restore(out, cfg, model, ema_model, summary, stages, required=cfg.resume)
     model.to(dist.device)
     ema_model.to(dist.device)
@@ -363,6 +386,8 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
     load_model_state(model, state, out / "model.safetensors")
     load_model_state(ema_model, state, out / "model.safetensors")
     summary["stages"] = old
+    if "init_from" in ck.get("training", {}):
+        summary["init_from"] = ck["training"]["init_from"]
     semantic_started = summary["stages"].get("semantic", {}).get("steps_done", 0) > 0
     for st in stages:  # a larger --steps re-opens a finished stage ...
         info = summary["stages"].get(st)
@@ -380,6 +405,38 @@ def _restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, req
             start[st] = ts
             _net_of(model, st).load_state_dict(ts["net"])
     return summary, start
+
+
+def _init_from(src: Path, model, ema_model, summary, stages) -> dict:
+    """A new run that starts from `src`'s weights (TrainConfig.init_from).
+
+    Only settings that leave the learned weights meaningful may differ: self-conditioning, whose
+    extra input channels start at zero (so the start computes exactly what `src` did), and the
+    default number of sampling steps. Stages this run trains count from 0. An obstacle network
+    it does not train keeps `src`'s record (the semantic stage needs a trained one); a semantic
+    network never does, so that `--stage semantic --resume` after an obstacle-only run trains it
+    on the new G_phi instead of counting `src`'s steps as done."""
+    ck = read_checkpoint_config(src)
+    check_palette(ck, src, model.palette)
+    theirs, mine = {**LEGACY_MODEL_FIELDS, **ck["model"]}, model.cfg.to_dict()
+    diff = sorted(k for k in mine if k not in ("self_condition", "default_steps") and theirs.get(k) != mine[k])
+    if diff:
+        raise PlmdError(f"--init-from {src} has a different model configuration ({', '.join(diff)}); "
+                        "only --self-condition and --default-steps may differ.")
+    state = read_weights(src, ck)
+    own = model_state(model)
+    if set(own) != set(state):
+        raise PlmdError(f"--init-from {src}: its networks are not this run's ({len(set(own) ^ set(state))} tensors differ).")
+    for name, v in own.items():
+        w = state[name]
+        if w.shape != v.shape and name.endswith("unet.inp.weight") and w.shape[1] < v.shape[1]:
+            state[name] = torch.cat([w, w.new_zeros(w.shape[0], v.shape[1] - w.shape[1], *w.shape[2:])], dim=1)
+    for m in (model, ema_model):
+        load_model_state(m, state, src / "model.safetensors")
+    old = ck.get("training", {}).get("stages", {})
+    summary["stages"] = {"obstacle": old["obstacle"]} if "obstacle" in old and "obstacle" not in stages else {}
+    summary["init_from"] = {"checkpoint": str(src), "steps": {st: info.get("steps_done", 0) for st, info in old.items()}}
+    return summary
 
 
 def _upscale(img: np.ndarray, min_width: int = 384) -> np.ndarray:

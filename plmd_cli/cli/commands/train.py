@@ -38,6 +38,8 @@ def register(app: typer.Typer) -> None:
         precision: Annotated[str, typer.Option(help="auto (bf16 where the hardware has it) | fp32 | bf16.")] = D["precision"],
         fusion: Annotated[str, typer.Option(help="Obstacle fusion of the semantic net: spade | cnn | attention.")] = D["fusion"],
         T: Annotated[int, typer.Option("--T", help="Diffusion steps of the SDE.")] = D["T"],
+        self_condition: Annotated[bool, typer.Option("--self-condition", help="Each reverse step also sees the net's x0 estimate from the step before (self-conditioning).")] = D["self_condition"],
+        init_from: Annotated[Optional[Path], typer.Option("--init-from", help="Start a new run from this checkpoint's weights (fine-tuning); with --self-condition its new inputs start at zero.")] = None,
         default_steps: Annotated[int, typer.Option("--default-steps", help="Reverse steps completions take when none are given (0 = T).")] = D["default_steps"],
         schedule: Annotated[str, typer.Option(help="Theta schedule: cosine | linear | constant.")] = D["schedule"],
         prediction: Annotated[str, typer.Option(help="UNet output: x0 (preconditioned, default) | noise (raw IR-SDE).")] = D["prediction"],
@@ -73,6 +75,7 @@ def register(app: typer.Typer) -> None:
         if flags["data"] is None or flags["out"] is None:
             raise PlmdError("give --data and --out (on the command line or in the --config file).")
         flags["data"], flags["out"] = str(flags["data"]), str(flags["out"])
+        flags["init_from"] = str(flags.get("init_from") or "")
         cfg = TrainConfig.from_flat(**flags).validate()
         n_stages = len(cfg.stages())
         from plmd_cli.diffusion.train import train

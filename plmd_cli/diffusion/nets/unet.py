@@ -1,7 +1,8 @@
 """Conditional UNet of DDPM with GroupNorm and self-attention removed (PLMD appendix A.1).
 
 Input is cat[x_t - mu, mu] (IR-SDE's conditioning) plus a sinusoidal embedding of t; output is the
-predicted standard-normal noise of x_t. With `guide_channels > 0` every encoder level ends in a
+predicted standard-normal noise of x_t. With `cond_channels > 0` the input also holds the net's own
+previous x0 estimate (self-conditioning; zeros where there is none yet). With `guide_channels > 0` every encoder level ends in a
 fusion block (SPADE by default) fed with the guide image, which makes it PLMD's semantic network.
 
 Residual blocks end in a zero-initialised conv: without normalisation layers this keeps the
@@ -50,7 +51,7 @@ class UNet(nn.Module):
         ch = [cfg.base * m for m in cfg.mults]
         temb = cfg.base * 4
         self.temb_mlp = nn.Sequential(nn.Linear(cfg.base, temb), nn.SiLU(), nn.Linear(temb, temb))
-        self.inp = nn.Conv2d(2 * cfg.in_channels, ch[0], 3, padding=1)
+        self.inp = nn.Conv2d(2 * cfg.in_channels + cfg.cond_channels, ch[0], 3, padding=1)
 
         self.down_blocks = nn.ModuleList()
         self.fusions = nn.ModuleList()
@@ -91,7 +92,8 @@ class UNet(nn.Module):
         self.out = nn.Conv2d(cur, cfg.out_channels or cfg.in_channels, 3, padding=1)
         self.levels = len(ch)
 
-    def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, xt: torch.Tensor, mu: torch.Tensor, t, guide: torch.Tensor | None = None,
+                self_cond: torch.Tensor | None = None) -> torch.Tensor:
         b, _, h, w = xt.shape
         factor = 2 ** (self.levels - 1)
         if h % factor or w % factor:
@@ -101,7 +103,10 @@ class UNet(nn.Module):
         if self.cfg.guide_channels and guide is None:
             raise ValueError("this network needs a guide image")
         temb = self.temb_mlp(timestep_embedding(t, self.cfg.base))
-        x = self.inp(torch.cat([xt - mu, mu], dim=1))
+        parts = [xt - mu, mu]
+        if self.cfg.cond_channels:
+            parts.append(xt.new_zeros(b, self.cfg.cond_channels, h, w) if self_cond is None else self_cond.to(xt.dtype))
+        x = self.inp(torch.cat(parts, dim=1))
         skips = []
         for level, fusion, down in zip(self.down_blocks, self.fusions, self.downsamples):
             for block in level:

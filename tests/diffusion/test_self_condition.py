@@ -1,0 +1,110 @@
+"""Self-conditioning (each reverse step sees the net's previous x0 estimate) and --init-from."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.data.torch_dataset import LabelMapPairs
+from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.complete import Completer
+from plmd_cli.diffusion.model import ModelConfig, PlmdModel
+from plmd_cli.diffusion.sample import sample_chains
+from plmd_cli.diffusion.train import TrainConfig, ml_loss, train
+from plmd_cli.labelmap import UNKNOWN, load_palette
+
+torch.set_num_threads(1)
+
+
+def _cfg(data, out, **kw):
+    base = dict(arch="tiny", T=20, batch_size=2, ckpt_every=10**6, val_every=10**6, val_steps=4, head="categorical")
+    base.update(kw)
+    return TrainConfig.from_flat(data=str(data), out=str(out), **base)
+
+
+def _record_self_cond(net) -> list:
+    """The self_cond argument of every call of `net`'s UNet."""
+    seen = []
+    net.unet.register_forward_pre_hook(lambda _m, args, kwargs: seen.append(args[4] if len(args) > 4 else kwargs.get("self_cond")),
+                                       with_kwargs=True)
+    return seen
+
+
+def _model(**kw):
+    torch.manual_seed(0)
+    return PlmdModel(ModelConfig(arch="tiny", resolution=16, T=10, head="categorical", self_condition=True, **kw),
+                     load_palette("plmd")).eval()
+
+
+def test_sampler_hands_each_step_the_previous_class_probabilities():
+    model = _model()
+    seen = _record_self_cond(model.main_net)
+    logits = []
+    model.main_net.register_forward_hook(lambda _m, _a, out: logits.append(out[1]) if isinstance(out, tuple) else None)
+    mu = torch.ones(1, 3, 16, 16)
+    sample_chains(model, mu, mu, steps=3, generator=torch.Generator().manual_seed(0))
+    assert len(seen) == 3 and seen[0] is None
+    for prev, given in zip(logits, seen[1:]):
+        torch.testing.assert_close(given, prev.softmax(1))
+
+
+def test_training_pass_learns_from_a_gradient_free_first_estimate():
+    model = _model(variant="no-obstacle")
+    net = model.main_net
+    seen = _record_self_cond(net)
+    codec = model.codec
+    labels = torch.randint(0, load_palette("plmd").n + 3, (2, 16, 16))
+    x0, mu = codec.main(labels), codec.main(torch.full_like(labels, UNKNOWN))
+    head = {"colors": codec.candidates["semantic"][0], "classes": codec.classes(labels, "semantic"),
+            "unknown": torch.ones(2, 16, 16, dtype=torch.bool), "ce_weight": 1.0}
+    loss = ml_loss(model.sde, net, x0, mu, torch.tensor([5, 10]), torch.randn(2, 3, 16, 16), head=head, self_cond=True)
+    loss.backward()
+    assert seen[0] is None and seen[1] is not None and not seen[1].requires_grad
+    torch.testing.assert_close(seen[1].sum(1), torch.ones(2, 16, 16))  # class probabilities
+    assert net.unet.inp.weight.grad[:, 6:].abs().sum() > 0  # the new input channels learn
+
+
+def test_init_from_starts_exactly_where_the_source_was_and_keeps_training(tiny_dataset, tmp_path):
+    src, dst = tmp_path / "src", tmp_path / "dst"
+    train(_cfg(tiny_dataset, src, steps=3))
+    # lr 0: the fine-tune run changes nothing, so it must compute what the source computes.
+    train(_cfg(tiny_dataset, dst, stage="semantic", steps=1, lr=0.0, self_condition=True, init_from=str(src)))
+    a, _ = load_checkpoint(src)
+    b, cfg = load_checkpoint(dst)
+    assert cfg["model"]["self_condition"] and b.main_net.unet.inp.in_channels == a.main_net.unet.inp.in_channels + 16
+    assert cfg["training"]["init_from"]["steps"] == {"obstacle": 3, "semantic": 3}
+    g = torch.Generator().manual_seed(1)
+    xt, mu, guide = (torch.rand(2, 3, 16, 16, generator=g) for _ in range(3))
+    probs = torch.rand(2, 16, 16, 16, generator=g).softmax(1)
+    with torch.no_grad():
+        _, la = a.main_net(xt, mu, 7, guide, with_logits=True)
+        _, lb = b.main_net(xt, mu, 7, guide, with_logits=True, self_cond=probs)
+    torch.testing.assert_close(la, lb)
+    for k, v in a.guide_net.state_dict().items():  # the untrained stage: the source's, padded
+        w = b.guide_net.state_dict()[k]
+        assert torch.equal(v, w[:, : v.shape[1]]) and not w[:, v.shape[1]:].any() if k == "unet.inp.weight" else torch.equal(v, w), k
+    # An obstacle-only fine-tune, then the semantic stage by --resume: it trains from step 0.
+    ft = tmp_path / "ft"
+    train(_cfg(tiny_dataset, ft, stage="obstacle", steps=2, self_condition=True, init_from=str(src)))
+    assert "semantic" not in json.loads((ft / "config.json").read_text())["training"]["stages"]
+    train(_cfg(tiny_dataset, ft, stage="semantic", steps=2, self_condition=True, init_from=str(src), resume=True))
+    stages = json.loads((ft / "config.json").read_text())["training"]["stages"]
+    assert stages["obstacle"]["steps_done"] == 2 and stages["semantic"]["steps_done"] == 2
+    inp = LabelMapPairs(tiny_dataset).labels(0)[1]
+    pred = Completer.load(ft).complete_labels(inp, steps=4)
+    assert pred.shape == inp.shape and np.array_equal(pred[inp != UNKNOWN], inp[inp != UNKNOWN])
+
+
+def test_init_from_refuses_a_different_model(tiny_dataset, tmp_path):
+    src = tmp_path / "src"
+    train(_cfg(tiny_dataset, src, stage="obstacle", steps=1))
+    with pytest.raises(PlmdError, match="T"):
+        train(_cfg(tiny_dataset, tmp_path / "dst", steps=1, T=30, init_from=str(src)))
+
+
+def test_cli_init_from_a_missing_folder_is_one_sentence(cli, tiny_dataset, tmp_path):
+    r = cli("train", "--data", str(tiny_dataset), "--out", str(tmp_path / "o"), "--arch", "tiny",
+            "--steps", "1", "--init-from", str(tmp_path / "nowhere"))
+    assert r.code != 0 and "nowhere" in r.err + r.out
