@@ -19,7 +19,10 @@ PREDICTIONS = ("x0", "noise")
 STAGES = ("obstacle", "semantic", "all")
 HEADS = ("image", "categorical")
 PRECISIONS = ("auto", "fp32", "bf16")
-T_SAMPLINGS = ("uniform", "late")
+# "late": density rising linearly to T; "late-end": the same for three quarters of a batch and t = T
+# for the rest, the step the first reverse step, the posterior mode and goal probabilities read.
+T_SAMPLINGS = ("uniform", "late", "late-end")
+END_SHARE = 0.25  # the share of "late-end" batches drawn at t = T
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
 

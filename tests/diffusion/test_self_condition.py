@@ -108,3 +108,20 @@ def test_cli_init_from_a_missing_folder_is_one_sentence(cli, tiny_dataset, tmp_p
     r = cli("train", "--data", str(tiny_dataset), "--out", str(tmp_path / "o"), "--arch", "tiny",
             "--steps", "1", "--init-from", str(tmp_path / "nowhere"))
     assert r.code != 0 and "nowhere" in r.err + r.out
+
+
+def test_late_end_sampling_puts_a_quarter_of_t_at_T_and_leaves_late_unchanged(tiny_dataset):
+    from plmd_cli.diffusion.train import Dist, draw_batch
+
+    ds = LabelMapPairs(tiny_dataset)
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=20), load_palette("plmd"))
+    dist = Dist(0, 1, torch.device("cpu"))
+    draws = {}
+    for mode in ("late", "late-end"):
+        cfg = _cfg(tiny_dataset, "unused", t_sampling=mode, batch_size=64)
+        draws[mode] = torch.cat([draw_batch(ds, model, cfg, "obstacle", k, dist).t for k in range(40)])
+    late, end = draws["late"], draws["late-end"]
+    assert abs((late == 20).float().mean() - 39 / 400) < 0.03  # P(t = T) = 1 - (19/20)^2 under "late"
+    assert abs((end == 20).float().mean() - (0.25 + 0.75 * 39 / 400)) < 0.03
+    kept = end != 20
+    assert torch.equal(end[kept], late[kept])  # the same draws where the end did not take over

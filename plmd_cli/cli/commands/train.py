@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
         arch: Annotated[str, typer.Option(help="Network size: tiny | small | medium | paper | deep (bottleneck sees the whole map).")] = D["arch"],
         head: Annotated[str, typer.Option(help="Network output: image (a colour x0 estimate) | categorical (class logits, trained with cross-entropy too).")] = D["head"],
         ce_weight: Annotated[float, typer.Option("--ce-weight", help="Categorical head: weight of the cross-entropy on unknown cells.")] = D["ce_weight"],
-        t_sampling: Annotated[str, typer.Option("--t-sampling", help="Training t: uniform | late (density rising towards T, the no-signal end).")] = D["t_sampling"],
+        t_sampling: Annotated[str, typer.Option("--t-sampling", help="Training t: uniform | late (density rising towards T, the no-signal end) | late-end (late, plus a quarter of each batch at t = T).")] = D["t_sampling"],
         precision: Annotated[str, typer.Option(help="auto (bf16 where the hardware has it) | fp32 | bf16.")] = D["precision"],
         fusion: Annotated[str, typer.Option(help="Obstacle fusion of the semantic net: spade | cnn | attention.")] = D["fusion"],
         T: Annotated[int, typer.Option("--T", help="Diffusion steps of the SDE.")] = D["T"],
