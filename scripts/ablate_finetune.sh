@@ -22,6 +22,9 @@ arm() {  # arm NAME [extra flags]: obstacle stage, then the semantic stage on th
   OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" "$@" --out "$out" --stage obstacle --steps "$OBSTACLE_STEPS" "${resume[@]}"
   OMP_NUM_THREADS=1 plmd train "${COMMON[@]}" "$@" --out "$out" --stage semantic --steps "$SEMANTIC_STEPS" --resume
 }
+# Decode the pairs into the datasets' disk caches once, not in three processes at the same time.
+python -c "from plmd_cli.data.torch_dataset import LabelMapPairs as P
+for split, data in (('train', 'runs/data-h60,runs/data-s360'), ('val', 'runs/data-h60')): P(data, split=split, supervision='truth')"
 arm plain --t-sampling late > runs/ft-plain.log 2>&1 &
 arm selfcond --t-sampling late --self-condition > runs/ft-selfcond.log 2>&1 &
 arm lateend --t-sampling late-end > runs/ft-lateend.log 2>&1 &
