@@ -1,9 +1,10 @@
 """Conditional UNet of DDPM with GroupNorm and self-attention removed (PLMD appendix A.1).
 
 Input is cat[x_t - mu, mu] (IR-SDE's conditioning) plus a sinusoidal embedding of t; output is the
-predicted standard-normal noise of x_t. With `cond_channels > 0` the input also holds the net's own
-previous x0 estimate (self-conditioning; zeros where there is none yet). With `guide_channels > 0` every encoder level ends in a
-fusion block (SPADE by default) fed with the guide image, which makes it PLMD's semantic network.
+predicted standard-normal noise of x_t. With `cond_channels > 0` the input also holds the net's
+own previous x0 estimate (self-conditioning; zeros where there is none yet). With
+`guide_channels > 0` every encoder level ends in a fusion block (SPADE by default) fed with the
+guide image, which makes it PLMD's semantic network.
 
 Residual blocks end in a zero-initialised conv: without normalisation layers this keeps the
 untrained network close to the identity path and training stable.
