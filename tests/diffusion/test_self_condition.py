@@ -125,3 +125,13 @@ def test_late_end_sampling_puts_a_quarter_of_t_at_T_and_leaves_late_unchanged(ti
     assert abs((end == 20).float().mean() - (0.25 + 0.75 * 39 / 400)) < 0.03
     kept = end != 20
     assert torch.equal(end[kept], late[kept])  # the same draws where the end did not take over
+
+
+def test_an_image_head_is_self_conditioned_on_its_x0_image():
+    torch.manual_seed(0)
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=10, self_condition=True), load_palette("plmd")).eval()
+    assert model.main_net.unet.inp.in_channels == 9  # x_t - mu, mu and the previous x0 image
+    seen = _record_self_cond(model.guide_net)
+    mu = torch.ones(2, 3, 16, 16)
+    sample_chains(model, mu, mu, steps=3, generator=torch.Generator().manual_seed(0))
+    assert seen[0] is None and all(s.shape == (2, 3, 16, 16) and 0 <= s.min() and s.max() <= 1 for s in seen[1:])
