@@ -74,7 +74,7 @@ class AssistSpec:
 
     model: ModelSpec = field(default_factory=ModelSpec)
     diffuse: tuple[int, int] = DEFAULT_DIFFUSE
-    steps: int | None = None  # sampling steps; None = the model's T
+    steps: int | None = None  # sampling steps; None = the model's default (default_steps, else T)
     samples: int = 1  # completions voted per call
     clustering: bool = True
     image_replacement: bool = False
