@@ -137,29 +137,31 @@ class Denoiser(nn.Module):
         categorical head). Logits come out in float32 whatever the autocast precision.
         `self_cond` is this net's previous estimate (self_cond_signal), None = none yet."""
         out = self.unet(xt, mu, t, guide, self_cond).float()
+        t = _per_item(t, xt)
         logits = None
         if self.categorical:
-            if not torch.is_tensor(t) or t.ndim == 0:
-                t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
             logits = out + self.sde.class_log_likelihood(xt, mu, self.class_colors, t) if self.likelihood else out
             out = torch.einsum("bkhw,kc->bchw", logits.softmax(1), self.class_colors) - mu.float()
         if self.prediction == "noise":
             noise = out
         else:
-            if not torch.is_tensor(t) or t.ndim == 0:
-                t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
             noise = self.sde.noise_from_state(xt.float(), mu.float() + out, mu.float(), t)
         return (noise, logits) if with_logits else noise
 
     def self_cond_signal(self, xt: torch.Tensor, mu: torch.Tensor, t, noise: torch.Tensor,
-                         logits: torch.Tensor | None) -> torch.Tensor:
-        """What the next call gets as `self_cond`: the class probabilities of a categorical head
-        (a mix of colours would hide which classes are in play), else the x0 the noise implies."""
-        if logits is not None:
-            return logits.softmax(1)
-        if not torch.is_tensor(t) or t.ndim == 0:
-            t = torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
-        return self.sde.x0_from_noise(xt.float(), noise, mu.float(), t).clamp(0, 1)  # images live in [0, 1]
+                         probs: torch.Tensor | None) -> torch.Tensor:
+        """What the next call gets as `self_cond`: a categorical head's class probabilities (a mix
+        of colours would hide which classes are in play), else the x0 image the noise implies."""
+        if probs is not None:
+            return probs
+        return self.sde.x0_from_noise(xt.float(), noise, mu.float(), _per_item(t, xt)).clamp(0, 1)  # images live in [0, 1]
+
+
+def _per_item(t, xt: torch.Tensor) -> torch.Tensor:
+    """A timestep as one long per batch item (callers may pass a plain int)."""
+    if not torch.is_tensor(t) or t.ndim == 0:
+        return torch.full((xt.shape[0],), int(t), device=xt.device, dtype=torch.long)
+    return t
 
 
 # ---- the bundle --------------------------------------------------------------------------------

@@ -61,7 +61,7 @@ def _step(sde, net, x, mu, t, s, sampler, guide, generator, self_cond=None):
     the x0 weight of the bridge grows towards t = 0, and later steps correct earlier draws.
     """
     args = (x, mu, t) if guide is None else (x, mu, t, guide)
-    probs = logits = None
+    probs = None
     kw = {} if self_cond is None else {"self_cond": self_cond}
     if getattr(net, "categorical", False):
         _, logits = net(*args, with_logits=True, **kw)
@@ -71,7 +71,7 @@ def _step(sde, net, x, mu, t, s, sampler, guide, generator, self_cond=None):
         noise_pred = sde.noise_from_state(x, x0.to(x.dtype), mu, tt)
     else:
         noise_pred = net(*args, **kw)
-    signal = net.self_cond_signal(x, mu, t, noise_pred, logits) if getattr(net, "self_conditioned", False) else None
+    signal = net.self_cond_signal(x, mu, t, noise_pred, probs) if getattr(net, "self_conditioned", False) else None
     z = _randn(x, generator) if sampler == "sde" and s > 0 else None
     return sde.strided_step(x, noise_pred, t, s, mu, z, clip=(0.0, 1.0)), probs, signal  # images live in [0, 1]
 

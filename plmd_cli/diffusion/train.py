@@ -189,7 +189,8 @@ def ml_loss(sde, net: Callable, x0, mu, t, noise, guide=None, weighting: str = "
     if self_cond:
         with torch.no_grad():
             first, first_logits = net(*args, with_logits=True)
-            estimate = _denoiser(net).self_cond_signal(xt, mu, t, first, first_logits)
+            first_probs = None if first_logits is None else first_logits.softmax(1)
+            estimate = _denoiser(net).self_cond_signal(xt, mu, t, first, first_probs)
     kw = {} if estimate is None else {"self_cond": estimate}
     if head is None:
         x0_hat = sde.x0_from_noise(xt, net(*args, **kw).float(), mu, t)

@@ -100,7 +100,7 @@ def test_init_from_starts_exactly_where_the_source_was_and_keeps_training(tiny_d
 def test_init_from_refuses_a_different_model(tiny_dataset, tmp_path):
     src = tmp_path / "src"
     train(_cfg(tiny_dataset, src, stage="obstacle", steps=1))
-    with pytest.raises(PlmdError, match="T"):
+    with pytest.raises(PlmdError, match=r"different model configuration \(T\)"):
         train(_cfg(tiny_dataset, tmp_path / "dst", steps=1, T=30, init_from=str(src)))
 
 
