@@ -1,17 +1,20 @@
 """Where a model's first-step belief goes wrong on a dataset's unseen in-house cells; prints JSON.
 
     .venv/bin/python benchmarks/mode_confusion.py --data runs/data-h60 \
-        --checkpoints checkpoints/plmd-deep-h420,checkpoints/oneshot-deep-h420
+        --checkpoints checkpoints/plmd-deep-h420,checkpoints/oneshot-deep-h420 --temperatures 1,2,3
 
-The mode is the argmax of the first reverse step's belief over every label (a oneshot model's
-prediction). Over the cells unknown in the input and inside the true layout of every val pair, it
-tabulates the true class (free, obstacle, category) against the predicted one (outside / unknown,
-free, obstacle, any category). For the goal trials of `plmd evaluate` (report.evaluate.goal_trials)
-it also compares the goal category's probability on the goal's unseen cells with its mean over
-the other unseen in-house cells (the lift; per trial, its median), and the largest probability
-per map. Measured on 2026-12-15: the shipped PLMD model calls 29 % of the unseen free cells
-"outside", the oneshot baseline 12 % (most of PLMD's accuracy gap), and PLMD's median lift is
-below 1 (0.79; the baseline 1.21): its goal probabilities are peaked at the wrong places.
+The belief is what `plmd evaluate` reads its posterior mode and goal probabilities from: the first
+reverse step at the checkpoint's default steps, with evaluate's seeds and precision (a oneshot
+model's prediction), computed without the rest of the chain (sample.first_step_belief). Over the
+cells unknown in the input and inside the true layout of every pair of the split, it tabulates
+the true class (free, obstacle, category) against the mode's (outside / unknown, free, obstacle,
+any category). For evaluate's goal trials (report.evaluate.goal_trials) it compares the goal
+category's probability on the goal's unseen cells with its mean over the other unseen in-house
+cells (the lift; per trial, its median), the largest probability per map, and the goal hit of
+evaluate's probability pick (1 m disc of most goal probability) after a softmax temperature on
+the belief (q ~ p^(1/tau) over every label; tau = 1 is evaluate's "goal hit (prob.)" exactly).
+Measured on 2026-12-15 (val split of runs/data-h60): the model card's "Where the first-step
+belief goes wrong".
 """
 
 from __future__ import annotations
@@ -30,46 +33,56 @@ def main() -> None:
     ap.add_argument("--data", required=True)
     ap.add_argument("--checkpoints", required=True, help="comma list of checkpoint folders")
     ap.add_argument("--split", default="val")
+    ap.add_argument("--temperatures", default="1", help="comma list of softmax temperatures for the goal hits")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--batch", type=int, default=16)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
-    from plmd_cli.data.torch_dataset import LabelMapPairs
-    from plmd_cli.diffusion.checkpoint import load_checkpoint
-    from plmd_cli.diffusion.sample import predict_labels
-    from plmd_cli.labelmap import FREE, OBSTACLE, UNKNOWN
-    from plmd_cli.report.evaluate import OBJECTNAV_GOALS, goal_trials
+    from plmd_cli.data.store import open_dataset
+    from plmd_cli.diffusion.complete import Completer
+    from plmd_cli.diffusion.sample import first_step_belief
+    from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN
+    from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
 
     def group(labels: np.ndarray) -> np.ndarray:
         return np.select([labels == UNKNOWN, labels == FREE, labels == OBSTACLE], [0, 1, 2], 3)
 
-    ds = LabelMapPairs(args.data, split=args.split, supervision="truth")
-    out = {"data": args.data, "split": args.split, "pairs": len(ds), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
+    ds = open_dataset(args.data)
+    pairs = ds.split(args.split)
+    cfg = EvaluateConfig(data=args.data)
+    temperatures = [float(t) for t in args.temperatures.split(",")]
+    out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
     for ck in args.checkpoints.split(","):
-        model, _ = load_checkpoint(ck)
-        model.eval()
+        comp = Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision)
         counts = np.zeros((4, 4), np.int64)
         on_goal, elsewhere, peak = [], [], []
-        for start in range(0, len(ds), args.batch):
-            pairs = [ds.labels(j) for j in range(start, min(start + args.batch, len(ds)))]
-            truth, inp = (np.stack(p) for p in zip(*pairs))
-            extras: dict = {}
-            predict_labels(model, torch.from_numpy(inp.astype(np.int64)), steps=1,
-                           generator=torch.Generator().manual_seed(0), extras=extras)
-            mode = extras["label_probs"].argmax(1).numpy()
+        hits: dict[float, list[bool]] = {t: [] for t in temperatures}
+        for start in range(0, len(pairs), args.batch):
+            chunk = pairs[start : start + args.batch]
+            inp = np.stack([ds.read(p, "input") for p in chunk])
+            truth = np.stack([ds.read(p, "truth") for p in chunk])
+            # Evaluate completes one map per call, so every map's generator is seeded with cfg.seed.
+            gens = [torch.Generator().manual_seed(cfg.seed * 1_000_003) for _ in chunk]
+            with torch.autocast("cpu", dtype=comp.autocast or torch.bfloat16, enabled=comp.autocast is not None):
+                belief = first_step_belief(comp.model, torch.from_numpy(inp.astype(np.int64)), comp.default_steps, gens)
+            belief = belief.float().numpy()
             region = (inp == UNKNOWN) & (truth != UNKNOWN)
-            np.add.at(counts, (group(truth[region]), group(mode[region])), 1)
-            probs = extras["label_probs"].numpy()
-            for b in range(len(pairs)):
+            np.add.at(counts, (group(truth[region]), group(belief.argmax(1)[region])), 1)
+            for b, pair in enumerate(chunk):
                 unseen = region[b]
-                for lab in goal_trials(inp[b], truth[b], ds.palette, OBJECTNAV_GOALS).values():
+                trials = goal_trials(inp[b], truth[b], ds.palette, cfg.goals)
+                for lab in trials.values():
                     goal = unseen & (truth[b] == lab)
-                    if goal.any():
-                        p = probs[b, lab]
-                        on_goal.append(p[goal].mean())
-                        elsewhere.append(p[unseen & ~goal].mean())
-                        peak.append(p[unseen].max())
+                    p = belief[b, lab]
+                    on_goal.append(p[goal].mean())
+                    elsewhere.append(p[unseen & ~goal].mean())
+                    peak.append(p[unseen].max())
+                mpp = ds.metres_per_pixel(pair)[0]
+                for t in temperatures:
+                    q = np.power(np.maximum(belief[b], 1e-12), 1.0 / t)
+                    cats = (q / q.sum(0))[CATEGORY_BASE : CATEGORY_BASE + ds.palette.n] * (inp[b] == UNKNOWN)
+                    hits[t] += goal_hits(None, trials, truth[b], ds.palette, mpp, cfg, cats).values()
         on_goal, elsewhere = np.array(on_goal), np.array(elsewhere)
         rows = counts[1:] / np.maximum(counts[1:].sum(1, keepdims=True), 1)
         out["models"][ck] = {"share_of_region": (counts[1:].sum(1) / counts.sum()).round(3).tolist(),
@@ -78,7 +91,8 @@ def main() -> None:
                              "goal_trials": len(on_goal),
                              "goal_lift": round(float(on_goal.mean() / elsewhere.mean()), 2),
                              "goal_lift_median": round(float(np.median(on_goal / np.maximum(elsewhere, 1e-9))), 2),
-                             "goal_peak_probability": round(float(np.mean(peak)), 3)}
+                             "goal_peak_probability": round(float(np.mean(peak)), 3),
+                             "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in hits.items()}}
     print(json.dumps(out, indent=2))
 
 

@@ -86,8 +86,13 @@ def sample_chains(
     generator=None,  # a torch.Generator, or a list of them (one per batch item)
     on_step: Callable[[int], None] | None = None,
     extras: dict | None = None,
+    first_step_only: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Run both chains from x_T = mu + lambda z; returns (main, guide) images clamped to [0, 1].
+
+    `first_step_only` stops after the first step of the `steps` grid: the states are then not
+    completions, but extras hold the first step's belief exactly as a full run would (the same
+    draws), at a `steps`-th of the cost.
 
     With categorical networks and an `extras` dict: extras["probs"] (and extras["guide_probs"])
     receive the main (and guide) network's class probabilities at the first step (B, K, H, W),
@@ -102,6 +107,8 @@ def sample_chains(
     if model.has_guide:
         c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
     grid = timesteps(sde.T, steps)
+    if first_step_only:
+        grid = grid[:2]  # the main net's first step still sees the guide at the grid's second time
     sc_guide = sc_main = None  # self-conditioning: each net's estimate from the step before
     for t, s in zip(grid[:-1], grid[1:]):
         if c is not None:
@@ -135,6 +142,22 @@ def oneshot_probabilities(model: PlmdModel, mu: torch.Tensor) -> torch.Tensor:
     """The oneshot variant: class probabilities (B, K, H, W) from the masked map in one pass."""
     _, logits = model.main_net(mu, mu, model.sde.T, with_logits=True)
     return logits.softmax(1)
+
+
+@torch.inference_mode()
+def first_step_belief(model: PlmdModel, inp: torch.Tensor, steps=None, generator=None) -> torch.Tensor:
+    """Label grids (B, H, W) -> the first reverse step's belief over every label (B, L, H, W), as
+    predict_labels(..., extras) computes it with the same `steps` and generator, without the rest
+    of the chain. Observed cells are not pinned. With `steps` unlike the caller's, the semantic net
+    sees the guide at another time: steps=1 hands it a clean obstacle draw it was never trained on."""
+    codec, spec = model.codec, model.cfg.spec
+    if spec.oneshot:
+        return oneshot_probabilities(model, codec.main(inp))
+    if not model.cfg.categorical:
+        raise ValueError("a first-step belief needs a categorical head")
+    extras: dict = {}
+    sample_chains(model, codec.main(inp), codec.guide(inp), steps, "sde", generator, extras=extras, first_step_only=True)
+    return label_probabilities(model, extras["probs"], extras.get("guide_probs"))
 
 
 @torch.inference_mode()

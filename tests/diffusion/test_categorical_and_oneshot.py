@@ -120,3 +120,20 @@ def test_bf16_autocast_trains_and_samples(tiny_dataset, tmp_path):
     inp[:, :5] = 2
     pred = completer.complete_labels(inp, steps=2)
     assert (pred[:, :5] == 2).all() and pred.dtype == np.int16
+
+
+def test_first_step_belief_is_the_full_runs_first_step_at_the_same_steps():
+    from plmd_cli.diffusion.sample import first_step_belief, predict_labels
+
+    torch.manual_seed(0)
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=10, head="categorical"), PAL).eval()
+    inp = torch.full((2, 16, 16), UNKNOWN, dtype=torch.long)
+    inp[:, :6] = CATEGORY_BASE  # a seen object strip; the rest unknown
+    gens = lambda: [torch.Generator().manual_seed(s) for s in (3, 4)]  # noqa: E731
+    extras: dict = {}
+    predict_labels(model, inp, steps=5, generator=gens(), extras=extras)
+    calls = []
+    model.main_net.register_forward_hook(lambda *_: calls.append(1))
+    belief = first_step_belief(model, inp, steps=5, generator=gens())
+    torch.testing.assert_close(belief, extras["label_probs"])
+    assert len(calls) == 1  # one step of the five, not the chain
