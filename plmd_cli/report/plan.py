@@ -32,8 +32,7 @@ from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, BenchNeed, E
 KINDS = ("train", "evaluate", "benchmark", "navigate")
 # Recipe settings copied from the default checkpoint's train_config (each a `plmd train` option).
 RECIPE = ("arch", "resolution", "batch_size", "lr", "ema_decay", "supervision", "loss", "loss_weight", "prediction",
-          "schedule", "head", "ce_weight", "t_sampling", "guide_state", "precision", "seed")
-DEFAULT_T = 100  # navigate's default --diffuse-steps
+          "schedule", "head", "ce_weight", "t_sampling", "guide_state", "precision", "seed", "default_steps")
 BENCHMARKS = {"complete": "benchmarks/complete.py", "navigate": "benchmarks/navigate.py"}
 
 
@@ -261,8 +260,6 @@ class Planner:
             if a.steps is not None:
                 argv += ["--diffuse-steps", str(a.steps)]
                 name += f"-s{a.steps}"
-            elif a.model.T != DEFAULT_T:  # navigate samples DEFAULT_T steps unless told: a T model takes its T
-                argv += ["--diffuse-steps", str(a.model.T)]
             if a.samples != 1:
                 argv += ["--plmd-samples", str(a.samples)]
             if not a.clustering:

@@ -35,12 +35,14 @@ def _write(path: Path, doc) -> None:
     path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
 
 
-def write_checkpoint(folder: Path, variant="plmd", fusion="spade", T=100, sha=SHA_DEFAULT, training=TRAINING) -> None:
+def write_checkpoint(folder: Path, variant="plmd", fusion="spade", T=100, sha=SHA_DEFAULT, training=TRAINING,
+                     default_steps: int = 0) -> None:
     """Only config.json: reports read that (torch-free), never the weights."""
     _write(folder / "config.json", {
         "format": "plmd-checkpoint", "format_version": 1, "plmd_version": "0.1.0", "variant": variant,
         "model": {"variant": variant, "fusion": fusion, "T": T, "arch": "small", "resolution": 128,
-                  "schedule": "cosine", "eps": 0.005, "max_sigma": 0.1176, "prediction": "x0"},
+                  "schedule": "cosine", "eps": 0.005, "max_sigma": 0.1176, "prediction": "x0",
+                  **({"default_steps": default_steps} if default_steps else {})},
         "resolution": 128, "palette": "plmd", "training": training, "files": {"model.safetensors": sha}})
 
 

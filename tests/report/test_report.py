@@ -16,7 +16,7 @@ from plmd_cli.report.build import ReportConfig, build_report
 from plmd_cli.report.cells import wilson
 from plmd_cli.report.plan import make_plan, render_plan, run_plan
 from plmd_cli.report.tables import TABLES
-from tests.report.fixture_runs import SHA_DEFAULT, build_runs, write_checkpoint, write_evaluations, write_nav
+from tests.report.fixture_runs import SHA_DEFAULT, TRAINING, build_runs, write_checkpoint, write_evaluations, write_nav
 
 CFG = ReportConfig(runs="runs", checkpoint="ckpt/plmd")
 
@@ -181,6 +181,20 @@ def test_marks_say_where_a_model_came_from(root):
     assert "\u00a7" in cell(steps, "25", "sr").marks  # default model sampled with 25 steps
     assert cell(steps, "25", "sr").need is not None  # ... and the trained T = 25 model is still planned
     assert any(n.startswith("\u00a7") for n in steps.tables[0].notes)
+
+
+def test_steps_rows_are_sampled_with_T_steps_so_a_default_steps_model_fills_only_its_steps_row(bare):
+    # The default model: trained with T = 100, sampled with 25 steps unless told.
+    recipe = {**TRAINING, "train_config": {**TRAINING["train_config"], "default_steps": 25}}
+    write_checkpoint(bare / "ckpt" / "plmd", training=recipe, default_steps=25)
+    write_nav(bare / "runs", "nav-iin-iin-plmd", "iin", "iin", p=0.7, plmd={})  # its usual 25 steps
+    steps = build_report("steps", CFG)
+    assert cell(steps, "100", "sr").missing  # not a T = 100 sampling run
+    assert cell(steps, "25", "sr").n == 10 and "\u00a7" in cell(steps, "25", "sr").marks
+    shells = [j.shell() for j in make_plan(steps, CFG, available={"navigate", "train"}).jobs]
+    assert any("--plmd ckpt/plmd --diffuse-steps 100 " in s for s in shells)
+    # Ablation checkpoints inherit the default's sampling steps, so other tables compare like with like.
+    assert all("--default-steps 25" in s for s in shells if s.startswith("plmd train"))
 
 
 def test_an_unfinished_run_is_shown_with_its_n_and_planned_to_finish(root):

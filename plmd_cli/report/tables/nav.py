@@ -193,11 +193,13 @@ def steps(ctx: Context, task: str = "iin") -> Table:
     strategy = ctx.base(task)
     table = Table("steps", "Diffusion steps T",
                   f"{TASK_LABELS[task]} with {STRATEGY_LABELS.get(strategy, strategy)} + PLMD, a checkpoint trained "
-                  "with each T; times are means per episode (PLMD's share of the episode's wall time).",
+                  "with each T and sampled with T steps; times are means per episode (PLMD's share of the "
+                  "episode's wall time).",
                   ("T",), _time_columns(task))
     for T in STEP_VALUES:
-        model = replace(ctx.default_model, T=T)
-        got = ctx.nav_cells(NavSpec(task, strategy, assist(ctx, model=model)))
+        # Sampled with T steps as the paper's IR-SDE is: a default model that samples fewer steps
+        # by default (default_steps) shows its usual runs in that row, marked, not in its T's row.
+        got = ctx.nav_cells(NavSpec(task, strategy, assist(ctx, model=replace(ctx.default_model, T=T), steps=T)))
         if got["sr"].missing and T != ctx.default_model.T:
             # Cheaper stand-in a user may have run: the default model sampled with T steps.
             alt = ctx.nav_cells(NavSpec(task, strategy, assist(ctx, steps=T)), planned=False)
