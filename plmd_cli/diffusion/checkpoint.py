@@ -104,7 +104,9 @@ def model_card(model: PlmdModel, training: dict) -> str:
     tc = training.get("train_config")
     if tc:
         lines.append(f"- objective: loss `{tc.get('loss', 'l1')}`, weights `{tc.get('loss_weight')}`, head `{cfg.head}`"
-                     f" (cross-entropy weight {tc.get('ce_weight', 0)}), t sampling `{tc.get('t_sampling', 'uniform')}`, "
+                     f" (cross-entropy weight {tc.get('ce_weight', 0)}), t sampling `{tc.get('t_sampling', 'uniform')}`"
+                     + (f" ({tc.get('end_share', 0.25)} of each batch at t = T)" if tc.get("t_sampling") == "late-end" else "")
+                     + ", "
                      f"supervision `{tc.get('supervision')}`, lr {tc.get('lr')}, batch {tc.get('batch_size')}, "
                      f"seed {tc.get('seed')}, precision {training.get('precision', 'fp32')}")
     lines += [

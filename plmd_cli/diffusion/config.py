@@ -19,10 +19,10 @@ PREDICTIONS = ("x0", "noise")
 STAGES = ("obstacle", "semantic", "all")
 HEADS = ("image", "categorical")
 PRECISIONS = ("auto", "fp32", "bf16")
-# "late": density rising linearly to T; "late-end": the same for three quarters of a batch and t = T
-# for the rest, the step the first reverse step, the posterior mode and goal probabilities read.
+# "late": density rising linearly to T; "late-end": the same for most of a batch and t = T for a
+# share of it (TrainConfig.end_share), the step the first reverse step, the posterior mode and goal
+# probabilities read.
 T_SAMPLINGS = ("uniform", "late", "late-end")
-END_SHARE = 0.25  # the share of "late-end" batches drawn at t = T
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
 
@@ -212,6 +212,7 @@ class TrainConfig:
     loss: str = "l2"  # "l2" | "l1" (IR-SDE's; see the module docstring)
     ce_weight: float = 1.0  # categorical head: weight of the cross-entropy on unknown cells
     t_sampling: str = "uniform"  # "late": t drawn with density rising linearly to T (the no-signal end)
+    end_share: float = 0.25  # "late-end": the share of each batch drawn at t = T
     augment: bool = True
     precision: str = "auto"  # autocast: bf16 where the CPU/GPU supports it, fp16 on older GPUs, else fp32
     device: str = "auto"
@@ -248,6 +249,8 @@ class TrainConfig:
             check_choice(name.replace("_", "-"), getattr(self, name), allowed)
         if self.steps < 1 or self.batch_size < 1 or self.val_pairs < 1:
             raise PlmdError("--steps, --batch-size and --val-pairs must be at least 1.")
+        if not 0.0 < self.end_share <= 1.0:
+            raise PlmdError(f"--end-share must lie in (0, 1], got {self.end_share}.")
         self.model.validate()
         return self
 

@@ -48,7 +48,7 @@ from plmd_cli.core.io import atomic_save_png
 from plmd_cli.data.torch_dataset import LabelMapPairs
 from plmd_cli.diffusion.checkpoint import save_checkpoint
 from plmd_cli.diffusion.device import autocast_dtype, precision_name, resolve_device
-from plmd_cli.diffusion.config import END_SHARE, STAGES, TrainConfig
+from plmd_cli.diffusion.config import STAGES, TrainConfig
 from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.run_start import init_from, net_of, restore
 from plmd_cli.diffusion.sample import predict_labels, sample_guide_chain
@@ -125,7 +125,7 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
     if cfg.t_sampling in ("late", "late-end"):  # density rising linearly towards t = T, where x_t says least
         t = torch.ceil(T * torch.rand(B, generator=g, dtype=torch.float64).sqrt()).long().clamp(1, T)
         if cfg.t_sampling == "late-end":
-            t = torch.where(torch.rand(B, generator=g) < END_SHARE, T, t)
+            t = torch.where(torch.rand(B, generator=g) < cfg.end_share, T, t)
     else:
         t = torch.randint(1, T + 1, (B,), generator=g)
     c_main = model.codec.luts[model.cfg.spec.main].shape[1]

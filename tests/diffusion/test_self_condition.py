@@ -110,7 +110,8 @@ def test_cli_init_from_a_missing_folder_is_one_sentence(cli, tiny_dataset, tmp_p
     assert r.code != 0 and "nowhere" in r.err + r.out
 
 
-def test_late_end_sampling_puts_a_quarter_of_t_at_T_and_leaves_late_unchanged(tiny_dataset):
+@pytest.mark.parametrize("share", [0.25, 0.5])
+def test_late_end_sampling_puts_its_share_of_t_at_T_and_leaves_late_unchanged(tiny_dataset, share):
     from plmd_cli.diffusion.train import Dist, draw_batch
 
     ds = LabelMapPairs(tiny_dataset)
@@ -118,13 +119,19 @@ def test_late_end_sampling_puts_a_quarter_of_t_at_T_and_leaves_late_unchanged(ti
     dist = Dist(0, 1, torch.device("cpu"))
     draws = {}
     for mode in ("late", "late-end"):
-        cfg = _cfg(tiny_dataset, "unused", t_sampling=mode, batch_size=64)
+        cfg = _cfg(tiny_dataset, "unused", t_sampling=mode, batch_size=64, end_share=share)
         draws[mode] = torch.cat([draw_batch(ds, model, cfg, "obstacle", k, dist).t for k in range(40)])
     late, end = draws["late"], draws["late-end"]
     assert abs((late == 20).float().mean() - 39 / 400) < 0.03  # P(t = T) = 1 - (19/20)^2 under "late"
-    assert abs((end == 20).float().mean() - (0.25 + 0.75 * 39 / 400)) < 0.03
+    assert abs((end == 20).float().mean() - (share + (1 - share) * 39 / 400)) < 0.03
     kept = end != 20
     assert torch.equal(end[kept], late[kept])  # the same draws where the end did not take over
+
+
+def test_cli_end_share_out_of_range_is_one_sentence(cli, tiny_dataset, tmp_path):
+    r = cli("train", "--data", str(tiny_dataset), "--out", str(tmp_path / "o"), "--arch", "tiny",
+            "--steps", "1", "--t-sampling", "late-end", "--end-share", "0")
+    assert r.code != 0 and "--end-share" in r.err + r.out and "Traceback" not in r.err + r.out
 
 
 def test_an_image_head_is_self_conditioned_on_its_x0_image():
