@@ -47,6 +47,14 @@ def test_baselines_end_to_end(toy, tmp_path, cli):
     assert agg["chance"]["psnr"] is None
     assert 0 <= agg["free"]["accuracy"] <= 1 and agg["unknown"]["accuracy"] == 0.0
     assert doc["format_version"] == 2 and doc["provenance"]["plmd_version"] and doc["provenance"]["scene_set"]
+    # Per goal category: the trials add up and their rates average back to the overall rate.
+    per = agg["chance"]["goal_hits_by_category"]
+    assert sum(g["trials"] for g in per.values()) == agg["chance"]["goal_trials"]
+    mean = sum(g["trials"] * g["goal_hit_rate"] for g in per.values()) / agg["chance"]["goal_trials"]
+    assert abs(mean - agg["chance"]["goal_hit_rate"]) < 1e-9
+    code, _, shown = cli("evaluate", "--data", toy, "--out", out)  # resumed: every pair is scored
+    assert code == 0 and "goal hit rate per hidden goal category" in shown
+    assert all(f"{g} ({v['trials']})" in shown for g, v in per.items())
     grid = np.asarray(Image.open(out / "grid.png"))
     assert grid.shape[0] > 4 * 100 and grid.shape[2] == 3
 

@@ -106,6 +106,10 @@ def register(app: typer.Typer) -> None:
                           f"every unknown cell, outside the house included; bF1 tolerance "
                           f"{doc['boundary_tolerance_cells']} cells; goal hit: the best cluster of the map (prob.: the "
                           f"most likely place) within 1 m of a hidden goal ({trials} goal(s) hidden from the input).")
+            by_goal = _goal_table(doc["aggregate"])
+            if by_goal is not None:
+                console.print("goal hit rate per hidden goal category (trials):")
+                console.print(by_goal)
             for w in doc.get("warnings", []):
                 console.print(f"[yellow]warning:[/] {w}")
             rate = doc["timing"]["pairs_per_s"]
@@ -113,3 +117,33 @@ def register(app: typer.Typer) -> None:
             console.print(f"wrote {out_dir / 'evaluation.json'}" + (f" and {doc['grid']}" if doc.get("grid") else ""))
 
         emit(summary, json_output, human)
+
+
+def _goal_table(aggregate: dict):
+    """Goal hit rate per hidden goal category and variant (prob.: from probabilities), or None.
+    Variants that never guess (every rate 0, no probabilities) are left out."""
+    from rich.table import Table
+
+    columns = []  # (header, variant, rate key)
+    for v, agg in aggregate.items():
+        per = agg.get("goal_hits_by_category") or {}
+        for key, suffix in (("goal_hit_rate", ""), ("goal_hit_rate_prob", " prob.")):
+            rates = [g[key] for g in per.values() if key in g]
+            if rates and (any(rates) or key == "goal_hit_rate_prob"):
+                columns.append((v + suffix, v, key))
+    goals = sorted({g for agg in aggregate.values() for g in (agg.get("goal_hits_by_category") or {})})
+    if not columns or not goals:
+        return None
+    table = Table()
+    table.add_column("goal (trials)", no_wrap=True)
+    for header, _, _ in columns:
+        table.add_column(header, justify="right", no_wrap=True)
+    for goal in goals:
+        trials = max((agg.get("goal_hits_by_category") or {}).get(goal, {}).get("trials", 0) for agg in aggregate.values())
+        cells = []
+        for _, v, key in columns:
+            rate = (aggregate[v].get("goal_hits_by_category") or {}).get(goal, {}).get(key)
+            cells.append("-" if rate is None else f"{rate:.2f}")
+        table.add_row(f"{goal} ({trials})", *cells)
+    return table
+
