@@ -1,7 +1,8 @@
 """Where a model's first-step belief goes wrong on a dataset's unseen in-house cells; prints JSON.
 
     .venv/bin/python benchmarks/mode_confusion.py --data runs/data-h60 \
-        --checkpoints checkpoints/plmd-deep-h420,checkpoints/oneshot-deep-h420 --temperatures 1,2,3
+        --checkpoints checkpoints/plmd-deep-h420,checkpoints/oneshot-deep-h420 --temperatures 1,2,3 \
+        --png docs/evaluate/goal_beliefs.png
 
 The belief is what `plmd evaluate` reads its posterior mode and goal probabilities from: the first
 reverse step at the checkpoint's default steps, with evaluate's seeds and precision (a oneshot
@@ -13,6 +14,8 @@ category's probability on the goal's unseen cells with its mean over the other u
 cells (the lift; per trial, its median), the largest probability per map, and the goal hit of
 evaluate's probability pick (1 m disc of most goal probability) after a softmax temperature on
 the belief (q ~ p^(1/tau) over every label; tau = 1 is evaluate's "goal hit (prob.)" exactly).
+`--png` draws every `--png-every`-th goal trial: input, truth, then each model's goal probability
+(white = the map's largest) with the goal's true cells in red and the pick's hit or miss at tau = 1.
 Measured on 2026-12-15 (val split of runs/data-h60): the model card's "Where the first-step
 belief goes wrong".
 """
@@ -36,13 +39,15 @@ def main() -> None:
     ap.add_argument("--temperatures", default="1", help="comma list of softmax temperatures for the goal hits")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--png", help="draw some goal trials with each model's goal probability here")
+    ap.add_argument("--png-every", type=int, default=60, help="draw every n-th goal trial")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
     from plmd_cli.data.store import open_dataset
     from plmd_cli.diffusion.complete import Completer
     from plmd_cli.diffusion.sample import first_step_belief
-    from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN
+    from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, labels_to_rgb
     from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
 
     def group(labels: np.ndarray) -> np.ndarray:
@@ -53,11 +58,13 @@ def main() -> None:
     cfg = EvaluateConfig(data=args.data)
     temperatures = [float(t) for t in args.temperatures.split(",")]
     out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
+    drawn: dict[int, list] = {}  # goal trial number -> [input, truth, goal name, (probability, hit) per model]
     for ck in args.checkpoints.split(","):
         comp = Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision)
         counts = np.zeros((4, 4), np.int64)
         on_goal, elsewhere, peak = [], [], []
         hits: dict[float, list[bool]] = {t: [] for t in temperatures}
+        trial = 0
         for start in range(0, len(pairs), args.batch):
             chunk = pairs[start : start + args.batch]
             inp = np.stack([ds.read(p, "input") for p in chunk])
@@ -83,6 +90,12 @@ def main() -> None:
                     q = np.power(np.maximum(belief[b], 1e-12), 1.0 / t)
                     cats = (q / q.sum(0))[CATEGORY_BASE : CATEGORY_BASE + ds.palette.n] * (inp[b] == UNKNOWN)
                     hits[t] += goal_hits(None, trials, truth[b], ds.palette, mpp, cfg, cats).values()
+                for name, lab in trials.items():
+                    if args.png and trial % args.png_every == 0:
+                        row = drawn.setdefault(trial, [labels_to_rgb(inp[b], ds.palette),
+                                                       labels_to_rgb(truth[b], ds.palette), name])
+                        row.append((belief[b, lab] * (inp[b] == UNKNOWN), truth[b] == lab, hits[temperatures[0]][trial]))
+                    trial += 1
         on_goal, elsewhere = np.array(on_goal), np.array(elsewhere)
         rows = counts[1:] / np.maximum(counts[1:].sum(1, keepdims=True), 1)
         out["models"][ck] = {"share_of_region": (counts[1:].sum(1) / counts.sum()).round(3).tolist(),
@@ -93,7 +106,41 @@ def main() -> None:
                              "goal_lift_median": round(float(np.median(on_goal / np.maximum(elsewhere, 1e-9))), 2),
                              "goal_peak_probability": round(float(np.mean(peak)), 3),
                              "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in hits.items()}}
+    if args.png:
+        draw_trials(drawn, [ck.rstrip("/").split("/")[-1] for ck in args.checkpoints.split(",")], temperatures[0]).save(args.png)
+        out["png"] = args.png
     print(json.dumps(out, indent=2))
+
+
+def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 2):
+    """Rows: input, truth, each model's goal probability (grey, white = its largest) with the goal's
+    true cells red; a caption names the goal and each model's hit or miss."""
+    from PIL import Image, ImageDraw
+
+    tiles, captions = [], []
+    for trial in sorted(drawn):
+        inp, truth, goal, *models = drawn[trial]
+        row, cap = [inp, truth], [goal, "truth"]
+        for (prob, goal_cells, hit), name in zip(models, names):
+            grey = (255 * prob / max(float(prob.max()), 1e-6)).astype(np.uint8)
+            img = np.repeat(grey[..., None], 3, axis=2)
+            img[goal_cells] = (255, 0, 0)
+            row.append(img)
+            cap.append(f"{name}: {'hit' if hit else 'miss'}")
+        tiles.append(row)
+        captions.append(cap)
+    h, w = tiles[0][0].shape[:2]
+    H, W, pad = h * scale, w * scale, 14
+    canvas = Image.new("RGB", (len(tiles[0]) * (W + 4), len(tiles) * (H + pad) + pad), (255, 255, 255))
+    draw = ImageDraw.Draw(canvas)
+    for r, (row, cap) in enumerate(zip(tiles, captions)):
+        for c, (img, text) in enumerate(zip(row, cap)):
+            x, y = c * (W + 4), r * (H + pad)
+            canvas.paste(Image.fromarray(img).resize((W, H), Image.NEAREST), (x, y + pad))
+            draw.text((x + 2, y + 1), text[:40], fill=(0, 0, 0))
+    draw.text((2, canvas.height - 12), f"goal probability at the first step; hit = the pick at temperature {temperature:g}",
+              fill=(90, 90, 90))
+    return canvas
 
 
 if __name__ == "__main__":
