@@ -253,8 +253,8 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
 
 
 def _hits_by_category(rows: list[dict]) -> dict:
-    """{goal: {"trials", "goal_hit_rate"[, "goal_hit_rate_prob"]}}: where goal finding fails (on the
-    held-out houses toilets, a quarter of the trials, stay at chance for every model)."""
+    """{goal: {"trials", "goal_hit_rate"[, "goal_hit_rate_prob"]}}: which goal categories a method
+    finds and which it misses (an overall rate hides that)."""
     out: dict = {}
     for key, name in (("goal_hits", "goal_hit_rate"), ("goal_hits_prob", "goal_hit_rate_prob")):
         per: dict[str, list] = {}
