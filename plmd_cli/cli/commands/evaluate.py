@@ -121,16 +121,18 @@ def register(app: typer.Typer) -> None:
 
 def _goal_table(aggregate: dict):
     """Goal hit rate per hidden goal category and variant (prob.: from probabilities), or None.
-    Variants that never guess (every rate 0, no probabilities) are left out."""
+    Left out: variants that never guess (every rate 0, no probabilities), and a column equal to an
+    earlier one (plmd_mode's probabilities are plmd's: one belief)."""
     from rich.table import Table
 
-    columns = []  # (header, variant, rate key)
+    columns, seen = [], []  # (header, variant, rate key); the columns' values
     for v, agg in aggregate.items():
         per = agg.get("goal_hits_by_category") or {}
         for key, suffix in (("goal_hit_rate", ""), ("goal_hit_rate_prob", " prob.")):
-            rates = [g[key] for g in per.values() if key in g]
-            if rates and (any(rates) or key == "goal_hit_rate_prob"):
+            rates = {g: r[key] for g, r in per.items() if key in r}
+            if rates and (any(rates.values()) or key == "goal_hit_rate_prob") and rates not in seen:
                 columns.append((v + suffix, v, key))
+                seen.append(rates)
     goals = sorted({g for agg in aggregate.values() for g in (agg.get("goal_hits_by_category") or {})})
     if not columns or not goals:
         return None
