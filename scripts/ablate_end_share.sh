@@ -5,9 +5,10 @@
 #                 runs/ckpt/ft-lateend-long-s2000), then on to 4,000 semantic steps
 #   end50         --end-share 0.5: the same 3,000 obstacle + 2,000 semantic steps (runs/ckpt/obst-end50:
 #                 it began as an obstacle-only arm)
-#   end75         --end-share 0.75: the 3,000 obstacle steps only
-# After the obstacle stage the first two are copied (obst-lateend-long, obst-end50-obstonly: the
-# semantic net still ft-lateend's), where benchmarks/mode_confusion.py reads what it alone changed.
+#   end75         --end-share 0.75: the same 3,000 obstacle + 2,000 semantic steps (runs/ckpt/obst-end75)
+# After the obstacle stage each arm is copied (obst-lateend-long, obst-end50-obstonly,
+# obst-end75-obstonly: the semantic net still ft-lateend's), where benchmarks/mode_confusion.py
+# reads what the obstacle stage alone changed.
 # Learning rate is constant and resume is exact, so 2,000 then on to 4,000 equals 4,000 at once.
 # Each arm ran on one thread beside the other; every step resumes where it stopped when rerun.
 set -euo pipefail
@@ -33,12 +34,13 @@ evaluate() {  # evaluate CHECKPOINT NAME
  [ -d runs/ckpt/ft-lateend-long-s2000 ] || cp -r runs/ckpt/ft-lateend-long runs/ckpt/ft-lateend-long-s2000
  train_arm runs/ckpt/ft-lateend-long 0.25 4000) > runs/ft-lateend-long.log 2>&1 &
 (train_arm runs/ckpt/obst-end50 0.5 2000 runs/ckpt/obst-end50-obstonly
- train_arm runs/ckpt/obst-end75 0.75 0) > runs/end50.log 2>&1
+ train_arm runs/ckpt/obst-end75 0.75 2000 runs/ckpt/obst-end75-obstonly) > runs/end50.log 2>&1
 evaluate runs/ckpt/obst-end50 end50
+evaluate runs/ckpt/obst-end75 end75
 wait
 evaluate runs/ckpt/ft-lateend-long-s2000 lateend-long-s2000 &
 evaluate runs/ckpt/ft-lateend-long lateend-long
 wait
 .venv/bin/python benchmarks/mode_confusion.py --data runs/data-h60 --threads 2 \
-    --checkpoints runs/ckpt/ft-lateend,runs/ckpt/obst-lateend-long,runs/ckpt/obst-end50-obstonly,runs/ckpt/obst-end75,runs/ckpt/ft-lateend-long-s2000,runs/ckpt/obst-end50,runs/ckpt/ft-lateend-long \
+    --checkpoints runs/ckpt/ft-lateend,runs/ckpt/obst-lateend-long,runs/ckpt/obst-end50-obstonly,runs/ckpt/obst-end75-obstonly,runs/ckpt/ft-lateend-long-s2000,runs/ckpt/obst-end50,runs/ckpt/obst-end75,runs/ckpt/ft-lateend-long \
     > runs/mode_confusion_end_share.json
