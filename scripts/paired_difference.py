@@ -1,0 +1,62 @@
+"""Paired difference of one metric between two `plmd evaluate` runs (or two variants of one run) over
+the pairs both scored, with a 95 % bootstrap interval that resamples houses; prints JSON.
+
+    .venv/bin/python scripts/paired_difference.py runs/eval-end50 plmd_mode runs/eval-end50 free --metric psnr
+
+Why houses: the val pairs of one house share its layout, so they are not independent; resampling
+pairs would make the interval too narrow. Reads each run's pairs.jsonl (or the records of its
+evaluation.json, as committed under results/).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def records(run: str) -> dict[str, dict]:
+    folder = Path(run)
+    if (folder / "pairs.jsonl").is_file():
+        rows = [json.loads(line) for line in (folder / "pairs.jsonl").read_text().splitlines() if line.strip()]
+    else:
+        rows = json.loads((folder / "evaluation.json").read_text())["records"]
+    return {r["id"]: r for r in rows}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run_a")
+    ap.add_argument("variant_a")
+    ap.add_argument("run_b")
+    ap.add_argument("variant_b")
+    ap.add_argument("--metric", default="psnr", help="a per-pair metric of evaluate's records (psnr, accuracy, ...)")
+    ap.add_argument("--resamples", type=int, default=4000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    a, b = records(args.run_a), records(args.run_b)
+    by_house: dict[str, list[float]] = {}
+    for pair in sorted(set(a) & set(b)):
+        x = a[pair]["variants"].get(args.variant_a, {}).get(args.metric)
+        y = b[pair]["variants"].get(args.variant_b, {}).get(args.metric)
+        if x is not None and y is not None:
+            by_house.setdefault(str(a[pair].get("scene")), []).append(x - y)
+    if not by_house:
+        raise SystemExit(f"no pair has {args.metric} for both {args.variant_a} and {args.variant_b}.")
+    houses = sorted(by_house)
+    diff = np.concatenate([by_house[h] for h in houses])
+    rng = np.random.default_rng(args.seed)
+    means = [np.concatenate([by_house[houses[k]] for k in rng.choice(len(houses), len(houses))]).mean()
+             for _ in range(args.resamples)]
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    print(json.dumps({"a": f"{args.run_a}:{args.variant_a}", "b": f"{args.run_b}:{args.variant_b}", "metric": args.metric,
+                      "pairs": int(diff.size), "houses": len(houses), "mean_difference": round(float(diff.mean()), 4),
+                      "interval_95": [round(float(lo), 4), round(float(hi), 4)],
+                      "a_better_pairs": int((diff > 0).sum()), "a_worse_pairs": int((diff < 0).sum())}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,34 @@
+"""scripts/paired_difference.py: paired differences of evaluate records, bootstrapped by house."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "paired_difference.py"
+
+
+def _run(folder: Path, values: dict[str, tuple[str, float, float]]) -> None:
+    folder.mkdir(parents=True)
+    lines = [json.dumps({"id": pid, "scene": scene, "variants": {"model": {"psnr": a}, "free": {"psnr": b}}})
+             for pid, (scene, a, b) in values.items()]
+    (folder / "pairs.jsonl").write_text("\n".join(lines) + "\n")
+
+
+def _diff(*args) -> dict:
+    out = subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def test_a_constant_gain_has_a_zero_width_interval_and_house_noise_widens_it(tmp_path):
+    pairs = {f"p{i}": (f"house-{i % 4}", 10.0 + i % 4, 9.0 + i % 4) for i in range(16)}
+    _run(tmp_path / "same", pairs)
+    got = _diff(tmp_path / "same", "model", tmp_path / "same", "free")
+    assert got["mean_difference"] == 1.0 and got["interval_95"] == [1.0, 1.0]
+    assert got["pairs"] == 16 and got["houses"] == 4 and got["a_better_pairs"] == 16
+    # One house gains 4 dB, the others nothing: the mean is 1, and the interval spans 0 to 4.
+    noisy = {pid: (scene, b + (4.0 if scene == "house-0" else 0.0), b) for pid, (scene, _, b) in pairs.items()}
+    _run(tmp_path / "noisy", noisy)
+    got = _diff(tmp_path / "noisy", "model", tmp_path / "noisy", "free")
+    lo, hi = got["interval_95"]
+    assert got["mean_difference"] == 1.0 and lo < 0.5 and hi > 1.5
