@@ -194,7 +194,8 @@ def test_steps_rows_are_sampled_with_T_steps_so_a_default_steps_model_fills_only
     shells = [j.shell() for j in make_plan(steps, CFG, available={"navigate", "train"}).jobs]
     assert any("--plmd ckpt/plmd --diffuse-steps 100 " in s for s in shells)
     # Ablation checkpoints inherit the default's sampling steps, so other tables compare like with like.
-    assert all("--default-steps 25" in s for s in shells if s.startswith("plmd train"))
+    trains = [s for s in shells if s.startswith("plmd train")]  # the T = 200, 150, ... checkpoints
+    assert trains and all("--default-steps 25" in s for s in trains)
 
 
 def test_an_unfinished_run_is_shown_with_its_n_and_planned_to_finish(root):
