@@ -6,6 +6,7 @@
 #   end50         --end-share 0.5: the same 3,000 obstacle + 2,000 semantic steps (runs/ckpt/obst-end50:
 #                 it began as an obstacle-only arm)
 #   end75         --end-share 0.75: the same 3,000 obstacle + 2,000 semantic steps (runs/ckpt/obst-end75)
+#   end75-more    from end75, 3,000 more obstacle steps at 0.75, its semantic net unchanged (2 threads)
 # After the obstacle stage each arm is copied (obst-lateend-long, obst-end50-obstonly,
 # obst-end75-obstonly: the semantic net still ft-lateend's), where benchmarks/mode_confusion.py
 # reads what the obstacle stage alone changed.
@@ -37,10 +38,14 @@ evaluate() {  # evaluate CHECKPOINT NAME
  train_arm runs/ckpt/obst-end75 0.75 2000 runs/ckpt/obst-end75-obstonly) > runs/end50.log 2>&1
 evaluate runs/ckpt/obst-end50 end50
 evaluate runs/ckpt/obst-end75 end75
+[ -f runs/ckpt/obst-end75-more/config.json ] && more=(--resume) || more=(--init-from runs/ckpt/obst-end75)
+OMP_NUM_THREADS=2 plmd train "${COMMON[@]}" --end-share 0.75 "${more[@]}" --out runs/ckpt/obst-end75-more \
+    --stage obstacle --steps 3000 > runs/obst-end75-more.log 2>&1
+evaluate runs/ckpt/obst-end75-more end75-more
 wait
 evaluate runs/ckpt/ft-lateend-long-s2000 lateend-long-s2000 &
 evaluate runs/ckpt/ft-lateend-long lateend-long
 wait
 .venv/bin/python benchmarks/mode_confusion.py --data runs/data-h60 --threads 2 \
-    --checkpoints runs/ckpt/ft-lateend,runs/ckpt/obst-lateend-long,runs/ckpt/obst-end50-obstonly,runs/ckpt/obst-end75-obstonly,runs/ckpt/ft-lateend-long-s2000,runs/ckpt/obst-end50,runs/ckpt/obst-end75,runs/ckpt/ft-lateend-long \
+    --checkpoints runs/ckpt/ft-lateend,runs/ckpt/obst-lateend-long,runs/ckpt/obst-end50-obstonly,runs/ckpt/obst-end75-obstonly,runs/ckpt/ft-lateend-long-s2000,runs/ckpt/obst-end50,runs/ckpt/obst-end75,runs/ckpt/obst-end75-more,runs/ckpt/ft-lateend-long \
     > runs/mode_confusion_end_share.json
