@@ -6,7 +6,7 @@
 
 The belief is what `plmd evaluate` reads its posterior mode and goal probabilities from: the first
 reverse step at the checkpoint's default steps, with evaluate's seeds and precision (a oneshot
-model's prediction), computed without the rest of the chain (sample.first_step_belief). Over the
+model's prediction), computed without the rest of the chain (Completer.first_step_beliefs). Over the
 cells unknown in the input and inside the true layout of every pair of the split, it tabulates
 the true class (free, obstacle, category) against the mode's (outside / unknown, free, obstacle,
 any category). For evaluate's goal trials (report.evaluate.goal_trials) it compares the goal
@@ -16,8 +16,8 @@ evaluate's probability pick (1 m disc of most goal probability) after a softmax 
 the belief (q ~ p^(1/tau) over every label; tau = 1 is evaluate's "goal hit (prob.)" exactly).
 `--png` draws every `--png-every`-th goal trial: input, truth, then each model's goal probability
 (white = the map's largest) with the goal's true cells in red and the pick's hit or miss at tau = 1.
-Measured on 2026-12-15 (val split of runs/data-h60): the model card's "Where the first-step
-belief goes wrong".
+Measured on 2026-12-15 (val split of runs/data-h60): the model card's fine-tuning and end-share
+sections.
 """
 
 from __future__ import annotations
@@ -45,8 +45,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
 
     from plmd_cli.data.store import open_dataset
-    from plmd_cli.diffusion.complete import Completer
-    from plmd_cli.diffusion.sample import first_step_belief
+    from plmd_cli.diffusion.complete import Completer, map_seed
     from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, labels_to_rgb
     from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
 
@@ -69,11 +68,8 @@ def main() -> None:
             chunk = pairs[start : start + args.batch]
             inp = np.stack([ds.read(p, "input") for p in chunk])
             truth = np.stack([ds.read(p, "truth") for p in chunk])
-            # Evaluate completes one map per call, so every map's generator is seeded with cfg.seed.
-            gens = [torch.Generator().manual_seed(cfg.seed * 1_000_003) for _ in chunk]
-            with torch.autocast("cpu", dtype=comp.autocast or torch.bfloat16, enabled=comp.autocast is not None):
-                belief = first_step_belief(comp.model, torch.from_numpy(inp.astype(np.int64)), comp.default_steps, gens)
-            belief = belief.float().numpy()
+            # Evaluate completes one map per call: every map is map 0 of its call.
+            belief = comp.first_step_beliefs(inp, [map_seed(cfg.seed, 0)] * len(chunk))
             region = (inp == UNKNOWN) & (truth != UNKNOWN)
             np.add.at(counts, (group(truth[region]), group(belief.argmax(1)[region])), 1)
             for b, pair in enumerate(chunk):

@@ -28,7 +28,7 @@ from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.device import autocast_dtype, resolve_device
 from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, check_choice
-from plmd_cli.diffusion.sample import predict_labels
+from plmd_cli.diffusion.sample import first_step_belief, predict_labels
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
     UNKNOWN,
@@ -38,6 +38,11 @@ from plmd_cli.labelmap import (
     tensor_to_labels,
 )
 
+
+
+def map_seed(seed: int, index: int) -> int:
+    """The seed of map `index` of one completion call, so that batching changes no map's result."""
+    return seed * 1_000_003 + index
 
 @dataclass(frozen=True)
 class Completion:
@@ -224,7 +229,7 @@ class Completer:
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
             small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
-            pred, probs, mode = self._complete_voted(small, steps, sampler, [seed * 1_000_003 + i for i, _, _ in chunk],
+            pred, probs, mode = self._complete_voted(small, steps, sampler, [map_seed(seed, i) for i, _, _ in chunk],
                                                      int(samples), want_probs)
             for j, (i, labels, window) in enumerate(chunk):
                 results[i] = Completion(_paste_back(labels, pred[j], window),
@@ -258,12 +263,25 @@ class Completer:
         # One generator per map, so batching does not change any map's result.
         gens = [torch.Generator().manual_seed(s) for s in seeds]
         extras = {} if want_probs else None
-        with torch.autocast(self.device.type, dtype=self.autocast or torch.bfloat16, enabled=self.autocast is not None):
+        with self._precision():
             pred = predict_labels(self.model, inp, steps, sampler, gens, extras)
         probs = self._category_probs(pred, extras.get("probs")).cpu().numpy() if want_probs else None
         label_probs = extras.get("label_probs") if want_probs else None
         label_probs = None if label_probs is None else label_probs.float().cpu().numpy()
         return pred.cpu().numpy().astype(np.int16), probs, label_probs
+
+    def first_step_beliefs(self, small: np.ndarray, seeds: list[int], steps: int | None = None) -> np.ndarray:
+        """(B, R, R) label grids at model resolution -> the belief over every label (B, L, R, R) that
+        complete_all reads its mode and probabilities from, for map i seeded with seeds[i] (complete_all
+        seeds map i of a call with map_seed(seed, i)), without running the rest of the chain."""
+        inp = torch.from_numpy(small.astype(np.int64)).to(self.device)
+        gens = [torch.Generator().manual_seed(s) for s in seeds]
+        with self._precision():
+            belief = first_step_belief(self.model, inp, self.default_steps if steps is None else steps, gens)
+        return belief.float().cpu().numpy()
+
+    def _precision(self):
+        return torch.autocast(self.device.type, dtype=self.autocast or torch.bfloat16, enabled=self.autocast is not None)
 
     def _category_probs(self, pred: torch.Tensor, class_probs: torch.Tensor | None) -> torch.Tensor:
         """(B, n, R, R): the head's category probabilities, or the completion's one-hot categories."""

@@ -78,6 +78,11 @@ def test_categorical_plmd_trains_samples_and_gives_probabilities(tiny_dataset, t
     np.testing.assert_array_equal(done.labels, pred)  # the same chain run
     assert (done.mode[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
     assert done.mode.max() < CATEGORY_BASE + PAL.n
+    # The first step alone gives the belief that mode came from (a 16 px map is its own frame).
+    from plmd_cli.diffusion.complete import map_seed
+
+    belief = completer.first_step_beliefs(inp[None], [map_seed(0, 0)], steps=3)[0]
+    np.testing.assert_array_equal(np.where(unknown, belief.argmax(0), inp), done.mode)
 
 
 def test_label_probabilities_combine_the_two_chains_into_one_distribution():
