@@ -121,31 +121,28 @@ def register(app: typer.Typer) -> None:
 
 def _goal_table(aggregate: dict):
     """Goal hit rate per hidden goal category and variant (prob.: from probabilities), or None.
-    Left out: variants that never guess (every rate 0, no probabilities), and a column equal to an
-    earlier one (plmd_mode's probabilities are plmd's: one belief)."""
+    Left out: variants that never guess (every rate 0, no probabilities), and the posterior mode's
+    probability hits, which are the sample's (one belief)."""
     from rich.table import Table
 
-    columns, seen = [], []  # (header, variant, rate key); the columns' values
-    for v, agg in aggregate.items():
-        per = agg.get("goal_hits_by_category") or {}
+    from plmd_cli.report.evaluate import MODE
+
+    per = {v: agg.get("goal_hits_by_category") or {} for v, agg in aggregate.items()}
+    columns = []  # (header, variant, rate key)
+    for v, goals in per.items():
         for key, suffix in (("goal_hit_rate", ""), ("goal_hit_rate_prob", " prob.")):
-            rates = {g: r[key] for g, r in per.items() if key in r}
-            if rates and (any(rates.values()) or key == "goal_hit_rate_prob") and rates not in seen:
+            rates = [g[key] for g in goals.values() if key in g]
+            if rates and (any(rates) or key == "goal_hit_rate_prob") and not (v == MODE and suffix):
                 columns.append((v + suffix, v, key))
-                seen.append(rates)
-    goals = sorted({g for agg in aggregate.values() for g in (agg.get("goal_hits_by_category") or {})})
-    if not columns or not goals:
+    names = sorted({g for goals in per.values() for g in goals})
+    if not columns or not names:
         return None
     table = Table()
     table.add_column("goal (trials)", no_wrap=True)
     for header, _, _ in columns:
         table.add_column(header, justify="right", no_wrap=True)
-    for goal in goals:
-        trials = max((agg.get("goal_hits_by_category") or {}).get(goal, {}).get("trials", 0) for agg in aggregate.values())
-        cells = []
-        for _, v, key in columns:
-            rate = (aggregate[v].get("goal_hits_by_category") or {}).get(goal, {}).get(key)
-            cells.append("-" if rate is None else f"{rate:.2f}")
-        table.add_row(f"{goal} ({trials})", *cells)
+    for name in names:
+        trials = max(goals.get(name, {}).get("trials", 0) for goals in per.values())
+        rates = [per[v].get(name, {}).get(key) for _, v, key in columns]
+        table.add_row(f"{name} ({trials})", *("-" if r is None else f"{r:.2f}" for r in rates))
     return table
-
