@@ -143,8 +143,12 @@ def main() -> None:
 
     import torch
 
+    from plmd_cli.core.provenance import cpu_model
+    from plmd_cli.diffusion.device import cpu_supports_bf16
+
     # Load average: on a shared machine other processes inflate the latencies; read them with it.
-    print(json.dumps({"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+    print(json.dumps({"machine": {"cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
+                                  "cpu_bf16": cpu_supports_bf16(), "cores": os.cpu_count(),
                                   "torch": torch.__version__, "loadavg_1m_before": load_before,
                                   "loadavg_1m_after": round(os.getloadavg()[0], 2)},
                       "results": results}, indent=2))

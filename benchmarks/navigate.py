@@ -46,8 +46,10 @@ def _houses(text: str) -> tuple[int, ...]:
 
 
 def _machine() -> dict:
-    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-            "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
+    from plmd_cli.core.provenance import cpu_model
+
+    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
+            "cpus": os.cpu_count(), "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
 
 
 def throughput(args) -> dict:

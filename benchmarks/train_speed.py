@@ -45,7 +45,12 @@ def main() -> None:
                 for p in args.precisions.split(",")]
         if args.oneshot:
             runs += [("deep", "categorical", p, "oneshot") for p in args.precisions.split(",")]
+        skipped = sorted({p for *_, p, _ in runs if p == "bf16" and not cpu_supports_bf16()})
+        if skipped:  # one JSON document either way; a CPU without native bf16 times fp32 only
+            print("this CPU has no native bf16: bf16 runs skipped", file=sys.stderr)
         for arch, head, precision, variant in runs:
+            if precision in skipped:
+                continue
             times = []
 
             def tick(stage, done, total, status, times=times):
@@ -62,8 +67,11 @@ def main() -> None:
             results.append({"arch": arch, "head": head, "precision": precision, "variant": variant,
                             "seconds_per_step": round(sec, 4), "samples_per_s": round(args.batch / sec, 2)})
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)  # progress; stdout is one document
-    print(json.dumps({"benchmark": "train_speed", "resolution": args.resolution, "batch": args.batch,
-                      "threads": args.threads, "cpu_bf16": cpu_supports_bf16(), "results": results}, indent=2))
+    from plmd_cli.core.provenance import cpu_model
+
+    print(json.dumps({"benchmark": "train_speed", "cpu_model": cpu_model(), "resolution": args.resolution, "batch": args.batch,
+                      "threads": args.threads, "cpu_bf16": cpu_supports_bf16(), "skipped": skipped,
+                      "results": results}, indent=2))
 
 
 if __name__ == "__main__":

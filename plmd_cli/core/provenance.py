@@ -12,6 +12,19 @@ import sys
 import time
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else its architecture. Machines with one host
+    name (each VM here is "vm") differ several-fold in speed, so a timed record names its CPU."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def provenance(device: str | None = None) -> dict:
     """{"command", "plmd_version", "python", "machine", "device", "started"} of this process."""
     from plmd_cli import __version__
@@ -21,7 +34,7 @@ def provenance(device: str | None = None) -> dict:
         "plmd_version": __version__,
         "python": platform.python_version(),
         "machine": {"node": platform.node(), "system": platform.system(), "processor": platform.machine(),
-                    "cpus": os.cpu_count()},
+                    "cpu_model": cpu_model(), "cpus": os.cpu_count()},
         "device": device or "cpu",
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }

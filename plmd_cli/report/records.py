@@ -148,7 +148,8 @@ def _load_json(path: Path) -> dict:
 def _machine(prov: dict) -> str | None:
     m = prov.get("machine")
     if isinstance(m, dict):
-        return m.get("node") or m.get("cpu") or json.dumps(m, sort_keys=True)
+        name = m.get("node") or m.get("cpu") or json.dumps(m, sort_keys=True)
+        return f"{name} ({m['cpu_model']})" if m.get("cpu_model") else name
     return str(m) if m else None
 
 

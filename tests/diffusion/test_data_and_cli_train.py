@@ -16,6 +16,7 @@ from plmd_cli.data.synthetic import (
     write_dataset,
 )
 from plmd_cli.data.torch_dataset import LabelMapPairs
+from plmd_cli.diffusion.device import cpu_supports_bf16
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
     FREE,
@@ -95,6 +96,9 @@ def test_cli_train_then_resume_and_errors(tiny_dataset, tmp_path, cli):
     assert code == 0, cap.err
     res = json.loads(cap.out)
     assert res["stages"]["obstacle"]["steps_done"] == 2 and res["stages"]["semantic"]["done"]
+    # It says which arithmetic it chose: fp32 on a CPU without native bf16 is several times slower.
+    assert ("training on cpu in bf16" if cpu_supports_bf16() else
+            "training on cpu in fp32 (this CPU has no native bf16") in " ".join(cap.err.split()), cap.err
     cap = cli(*args + ["--steps", "3", "--resume"])
     code = cap.code
     assert code == 0, cap.err

@@ -64,7 +64,7 @@ def test_a_run_writes_records_and_provenance(reference, episodes_file):
     assert run["format"] == "plmd-navigation" and run["format_version"] == 1 and run["plmd"] is None
     assert run["episodes_file"] == episodes_file and len(run["episodes_sha256"]) == 64
     assert run["scene_set"].startswith("dir:") and run["num_episodes"] == 4 and run["command"][1] == "navigate"
-    assert run["config"]["nav"]["max_steps"] == 40 and run["machine"]["node"]
+    assert run["config"]["nav"]["max_steps"] == 40 and run["machine"]["node"] and run["machine"]["cpu_model"]
 
 
 def test_sigkill_then_resume_gives_the_same_records(reference, house_dir, episodes_file, tmp_path):

@@ -63,7 +63,7 @@ def episodes(name: str, n: int, p: float, plmd_share: float | None, first_id: in
 
 def write_nav(runs: Path, name: str, task: str, strategy: str, *, p: float = 0.5, n: int = 10, num: int | None = None,
               plmd: dict | None = None, scene_set: str = "heldout-houses", episodes_sha: str | None = None,
-              machine: str = "box-a", shard: tuple[int, int] | None = None, first_id: int = 0,
+              machine: str | dict = "box-a", shard: tuple[int, int] | None = None, first_id: int = 0,
               max_steps: int = 500) -> Path:
     folder = runs / name
     block = None
@@ -80,7 +80,7 @@ def write_nav(runs: Path, name: str, task: str, strategy: str, *, p: float = 0.5
         + (["--shard", f"{shard[0]}/{shard[1]}"] if shard else []),
         "config": {"nav": {"task": task, "strategy": strategy, "max_steps": max_steps, "success_distance_m": 0.1,
                            "prior": {"every": 25}}},
-        "plmd_version": "0.1.0", "machine": {"node": machine}, "device": "cpu"})
+        "plmd_version": "0.1.0", "machine": machine if isinstance(machine, dict) else {"node": machine}, "device": "cpu"})
     eps = episodes(name, n, p, 0.18 if plmd is not None else None, first_id)
     (folder / "episodes.jsonl").write_text("".join(json.dumps(e, sort_keys=True) + "\n" for e in eps))
     return folder

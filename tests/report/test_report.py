@@ -173,6 +173,16 @@ def test_times_from_different_machines_warn(root):
     assert any("2 machines" in w and "box-b" in w for w in warnings)
 
 
+def test_machines_of_one_host_name_differ_by_their_cpu(root):
+    """Every VM here is called "vm", but one session's CPU times 3-5x another's."""
+    write_nav(root / "runs", "nav-iin-iin-plmd-fusion-attention", "iin", "iin",
+              machine={"node": "box-a", "cpu_model": "AMD EPYC"},
+              plmd={"checkpoint": "runs/gone", "checkpoint_sha256": "7" * 64,
+                    "model": {"variant": "plmd", "fusion": "attention", "T": 100}})
+    warnings = build_report("network", CFG).tables[0].warnings
+    assert any("2 machines" in w and "box-a (AMD EPYC)" in w for w in warnings)
+
+
 def test_marks_say_where_a_model_came_from(root):
     net = build_report("network", CFG)
     assert "\u2021" in cell(net, "CNN Fusion", "sr").marks  # its folder now holds other weights

@@ -84,6 +84,8 @@ def register(app: typer.Typer) -> None:
         seen: dict = {"val": None, "stage": None, "at": 0}
         # Under torchrun only rank 0 reports; the other ranks train silently.
         rank0 = int(os.environ.get("RANK", "0")) == 0
+        if rank0:
+            console.print(_arithmetic_line(cfg))
         with progress("training", n_stages * cfg.steps, disable=not rank0) as advance:
 
             def on_progress(st: str, done: int, total: int, status: dict) -> None:
@@ -116,3 +118,15 @@ def register(app: typer.Typer) -> None:
 
         if rank0:
             emit(result, json_output, human)
+
+
+def _arithmetic_line(cfg: TrainConfig) -> str:
+    """Where and in which precision the run computes. A CPU without native bf16 falls back to fp32
+    silently otherwise, and a step there takes ~4x as long (README, Benchmarks)."""
+    from plmd_cli.diffusion.device import autocast_dtype, precision_name, resolve_device
+
+    device = resolve_device(cfg.device)
+    name = precision_name(autocast_dtype(cfg.precision, device))
+    slow = device.type == "cpu" and name == "fp32" and cfg.precision == "auto"
+    return f"training on {device} in {name}" + (
+        " (this CPU has no native bf16: a step takes ~4x as long as in bf16 on a CPU with AMX)" if slow else "")
