@@ -69,9 +69,9 @@ def main() -> None:
             print(json.dumps(results[-1]), file=sys.stderr, flush=True)  # progress; stdout is one document
     from plmd_cli.core.provenance import cpu_model
 
-    print(json.dumps({"benchmark": "train_speed", "cpu_model": cpu_model(), "resolution": args.resolution, "batch": args.batch,
-                      "threads": args.threads, "cpu_bf16": cpu_supports_bf16(), "skipped": skipped,
-                      "results": results}, indent=2))
+    print(json.dumps({"benchmark": "train_speed", "cpu_model": cpu_model(), "resolution": args.resolution,
+                      "batch": args.batch, "threads": args.threads, "cpu_bf16": cpu_supports_bf16(),
+                      "skipped": skipped, "results": results}, indent=2))
 
 
 if __name__ == "__main__":
