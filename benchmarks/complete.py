@@ -139,18 +139,15 @@ def main() -> None:
         if proc.returncode:
             sys.exit(proc.stderr)
         results.append(json.loads(proc.stdout))
-    import platform
-
     import torch
 
-    from plmd_cli.core.provenance import cpu_model
+    from plmd_cli.core.provenance import machine
     from plmd_cli.diffusion.device import cpu_supports_bf16
 
     # Load average: on a shared machine other processes inflate the latencies; read them with it.
-    print(json.dumps({"machine": {"cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
-                                  "cpu_bf16": cpu_supports_bf16(), "cores": os.cpu_count(),
-                                  "torch": torch.__version__, "loadavg_1m_before": load_before,
-                                  "loadavg_1m_after": round(os.getloadavg()[0], 2)},
+    print(json.dumps({"machine": machine() | {"cpu_bf16": cpu_supports_bf16(), "torch": torch.__version__,
+                                              "loadavg_1m_before": load_before,
+                                              "loadavg_1m_after": round(os.getloadavg()[0], 2)},
                       "results": results}, indent=2))
 
 

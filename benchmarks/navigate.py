@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -46,10 +45,9 @@ def _houses(text: str) -> tuple[int, ...]:
 
 
 def _machine() -> dict:
-    from plmd_cli.core.provenance import cpu_model
+    from plmd_cli.core.provenance import machine
 
-    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
-            "cpus": os.cpu_count(), "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
+    return machine() | {"omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
 
 
 def throughput(args) -> dict:

@@ -45,12 +45,10 @@ def main() -> None:
                 for p in args.precisions.split(",")]
         if args.oneshot:
             runs += [("deep", "categorical", p, "oneshot") for p in args.precisions.split(",")]
-        skipped = sorted({p for *_, p, _ in runs if p == "bf16" and not cpu_supports_bf16()})
+        skipped = ["bf16"] if "bf16" in args.precisions.split(",") and not cpu_supports_bf16() else []
         if skipped:  # one JSON document either way; a CPU without native bf16 times fp32 only
             print("this CPU has no native bf16: bf16 runs skipped", file=sys.stderr)
-        for arch, head, precision, variant in runs:
-            if precision in skipped:
-                continue
+        for arch, head, precision, variant in [r for r in runs if r[2] not in skipped]:
             times = []
 
             def tick(stage, done, total, status, times=times):

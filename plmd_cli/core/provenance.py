@@ -25,6 +25,12 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def machine() -> dict:
+    """The machine block every record and benchmark carries: host name, architecture, CPU model, cores."""
+    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
+            "cpus": os.cpu_count()}
+
+
 def provenance(device: str | None = None) -> dict:
     """{"command", "plmd_version", "python", "machine", "device", "started"} of this process."""
     from plmd_cli import __version__
@@ -33,8 +39,7 @@ def provenance(device: str | None = None) -> dict:
         "command": ["plmd", *sys.argv[1:]] if sys.argv and sys.argv[0].endswith(("plmd", "__main__.py")) else list(sys.argv),
         "plmd_version": __version__,
         "python": platform.python_version(),
-        "machine": {"node": platform.node(), "system": platform.system(), "processor": platform.machine(),
-                    "cpu_model": cpu_model(), "cpus": os.cpu_count()},
+        "machine": machine() | {"system": platform.system(), "processor": platform.machine()},
         "device": device or "cpu",
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }

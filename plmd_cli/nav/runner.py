@@ -27,7 +27,7 @@ from typing import Callable
 from plmd_cli import __version__
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl, sha256_file
-from plmd_cli.core.provenance import cpu_model
+from plmd_cli.core.provenance import machine
 from plmd_cli.nav.config import AssistConfig, NavConfig
 from plmd_cli.nav.episodes import Episode, load_episodes, save_episodes, shard
 from plmd_cli.nav.generate import EpisodeSpec, generate_episodes
@@ -92,11 +92,6 @@ def episodes_for(spec: RunSpec, folder: Path, progress=None) -> tuple[list[Episo
     return episodes, path, gen.scene_set()
 
 
-def _machine() -> dict:
-    return {"node": platform.node(), "cpu": platform.processor() or platform.machine(), "cpu_model": cpu_model(),
-            "cpus": os.cpu_count(), "python": platform.python_version()}
-
-
 def run_document(spec: RunSpec, episodes_path: Path, scene_set: str, num_episodes: int) -> dict:
     plmd = None
     if spec.assist is not None:
@@ -110,7 +105,8 @@ def run_document(spec: RunSpec, episodes_path: Path, scene_set: str, num_episode
         "shard": list(spec.shard) if spec.shard else None, "command": list(sys.argv),
         "config": {"nav": spec.config.to_dict(), "plmd": spec.assist.to_dict() if spec.assist else None,
                    "limit": spec.limit},
-        "plmd_version": __version__, "machine": _machine(), "device": spec.assist.device if spec.assist else None,
+        "plmd_version": __version__, "machine": machine() | {"python": platform.python_version()},
+        "device": spec.assist.device if spec.assist else None,
     }
 
 
