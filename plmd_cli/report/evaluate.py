@@ -63,6 +63,7 @@ from plmd_cli.report.metrics import (
     chance_goal_hit,
     finite_psnr,
     goal_hit,
+    goal_hits_by_category,
     map_metrics,
     psnr,
 )
@@ -244,25 +245,11 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
         agg["goal_trials"] = len(hits)
         prob_hits = [h for row in rows for h in row.get("goal_hits_prob", {}).values()]
         agg["goal_hit_rate_prob"] = float(np.mean(prob_hits)) if prob_hits else None
-        agg["goal_hits_by_category"] = _hits_by_category(rows)
+        agg["goal_hits_by_category"] = goal_hits_by_category(rows)
         agg["identical_region_pairs"] = sum(bool(row.get("identical_region")) for row in rows)
         secs = [row.get("seconds", 0.0) for row in rows]
         agg["seconds_per_pair"] = float(np.mean(secs)) if secs else None
         out[v] = agg
-    return out
-
-
-def _hits_by_category(rows: list[dict]) -> dict:
-    """{goal: {"trials", "goal_hit_rate"[, "goal_hit_rate_prob"]}}: which goal categories a method
-    finds and which it misses (an overall rate hides that)."""
-    out: dict = {}
-    for key, name in (("goal_hits", "goal_hit_rate"), ("goal_hits_prob", "goal_hit_rate_prob")):
-        per: dict[str, list] = {}
-        for row in rows:
-            for goal, hit in (row.get(key) or {}).items():
-                per.setdefault(goal, []).append(float(hit))
-        for goal, hits in sorted(per.items()):
-            out.setdefault(goal, {"trials": len(hits)})[name] = float(np.mean(hits))
     return out
 
 

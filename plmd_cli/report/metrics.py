@@ -208,3 +208,17 @@ def map_metrics(
         "boundary_f1": boundary_f1(pred, ref, region, tolerance),
         "accuracy": cell_accuracy(pred, ref, region),
     }
+
+
+def goal_hits_by_category(rows: list[dict]) -> dict:
+    """One method's per-pair evaluate rows -> {goal: {"trials", "goal_hit_rate"[, "goal_hit_rate_prob"]}}:
+    which goal categories a method finds and which it misses (an overall rate hides that)."""
+    out: dict = {}
+    for key, name in (("goal_hits", "goal_hit_rate"), ("goal_hits_prob", "goal_hit_rate_prob")):
+        per: dict[str, list] = {}
+        for row in rows:
+            for goal, hit in (row.get(key) or {}).items():
+                per.setdefault(goal, []).append(float(hit))
+        for goal, hits in sorted(per.items()):
+            out.setdefault(goal, {"trials": len(hits)})[name] = float(np.mean(hits))
+    return out

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.diffusion.checkpoint import CHECKPOINT_FORMAT, checkpoint_identity, read_checkpoint_config
+from plmd_cli.report.metrics import goal_hits_by_category
 
 NAVIGATION_FORMAT = "plmd-navigation"
 EVALUATION_FORMAT = "plmd-evaluation"
@@ -297,6 +298,7 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     agg = doc.get("aggregate")
     if not isinstance(agg, dict) or not all(isinstance(v, dict) for v in agg.values()):
         raise BadRecord("it has no 'aggregate' table of variants")
+    _add_hits_by_category(agg, doc.get("records"))
     cfg = (doc.get("config") or {}) if isinstance(doc.get("config"), dict) else {}
     prov = doc.get("provenance") if isinstance(doc.get("provenance"), dict) else {}
     dataset = doc.get("dataset") if isinstance(doc.get("dataset"), dict) else {}
@@ -315,6 +317,19 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
                    cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
                    str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"))
+
+
+def _add_hits_by_category(agg: dict, records) -> None:
+    """Evaluations written before the per-category aggregate existed still hold every pair's
+    goal hits: derive it from them, as `plmd evaluate` does today."""
+    if not isinstance(records, list):
+        return
+    for variant, a in agg.items():
+        if "goal_hits_by_category" not in a:
+            rows = [r["variants"][variant] for r in records
+                    if isinstance(r, dict) and isinstance((r.get("variants") or {}).get(variant), dict)]
+            if rows:
+                a["goal_hits_by_category"] = goal_hits_by_category(rows)
 
 
 # ---- benchmarks ----------------------------------------------------------------------------------

@@ -221,9 +221,13 @@ class Context:
         return min(cands, key=rank)
 
     def eval_cell(self, variant: str, metric: str, model: ModelSpec | None = None, planned: bool = True,
-                  rate: bool = False) -> Cell:
+                  rate: bool = False, category: str | None = None) -> Cell:
+        """`category`: a goal hit rate over that goal category's trials only."""
         run = self.evaluation(variant, model)
         agg = run.aggregate.get(variant, {}) if run else {}
+        if category is not None:
+            per = (agg.get("goal_hits_by_category") or {}).get(category, {})
+            agg = {**per, "goal_trials": per.get("trials")}
         value = agg.get(metric)
         if run is None or value is None:
             # Only a missing evaluation is planned: rerunning one that lacks a metric (an older

@@ -293,6 +293,30 @@ def test_plan_and_episodes_options_reach_the_commands(bare):
     assert any(s.startswith("plmd evaluate --data data/other") and s.endswith("--limit 20") for s in shells)
 
 
+def test_goal_table_splits_hits_by_category_and_derives_them_for_older_records(bare):
+    write_evaluations(bare / "runs")
+    path = bare / "runs/eval-plmd/evaluation.json"
+    doc = json.loads(path.read_text())
+    # An evaluation written before the per-category aggregate: only its pairs hold the hits.
+    hits = [{"bed": True, "tv": False}, {"bed": False}, {"tv": True}, {"bed": True}]
+    doc["records"] = [{"id": f"p{i}", "variants": {"plmd": {"goal_hits": dict.fromkeys(h, False), "goal_hits_prob": h}}}
+                      for i, h in enumerate(hits)]
+    path.write_text(json.dumps(doc))
+    report = build_report("goals", CFG)
+    assert [c.key for c in report.tables[0].columns] == ["bed", "tv", "all"]
+    bed = cell(report, "PLMD, probabilities", "bed")
+    assert (bed.value, bed.n) == (pytest.approx(2 / 3), 3) and bed.lo < 2 / 3 < bed.hi
+    assert cell(report, "PLMD, probabilities", "tv").value == 0.5
+    assert cell(report, "PLMD, goal clusters of one sample", "bed").value == 0.0
+    assert cell(report, "PLMD, probabilities", "all").value == 0.2  # the aggregate's own overall rate
+    # A recorded per-category aggregate is used as it is.
+    doc["aggregate"]["plmd"]["goal_hits_by_category"] = {"bed": {"trials": 10, "goal_hit_rate_prob": 0.9}}
+    path.write_text(json.dumps(doc))
+    report = build_report("goals", CFG)
+    assert [c.key for c in report.tables[0].columns] == ["bed", "all"]
+    assert cell(report, "PLMD, probabilities", "bed").n == 10
+
+
 # ---- CLI -----------------------------------------------------------------------------------------
 
 

@@ -27,6 +27,7 @@ TABLES: dict[str, TableDef] = {
     "network": TableDef(nav.network, "CNN vs attention vs SPADE fusion: SR and time", "appendix, network ablation", "iin"),
     "memorization": TableDef(maps.memorization, "PLMD vs nearest-neighbour retrieval on unknown cells", "Table 5"),
     "quality": TableDef(maps.quality, "every evaluate variant and metric (the README's table)", "README"),
+    "goals": TableDef(maps.goals, "goal hit rate per goal category, per method", "README"),
     "efficiency": TableDef(lambda ctx: [efficiency.flops(ctx), efficiency.time_share(ctx)],
                            "FLOPs and time per completion; PLMD's share of navigation time", "Table 4 and A.8"),
 }

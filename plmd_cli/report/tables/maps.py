@@ -54,3 +54,31 @@ def quality(ctx: Context) -> Table:
         cells = {c.key: ctx.eval_cell(variant, c.key, rate=c.kind == "rate") for c in QUALITY_COLUMNS}
         table.rows.append(Row((label,), cells))
     return table
+
+
+# Each method's own way of picking a goal place: its completion's goal clusters, or for a model with
+# per-category probabilities the 1 m disc of most goal probability (chance: a random in-house cell).
+GOAL_ROWS = (
+    ("chance", "goal_hit_rate", "chance (random in-house cell)"),
+    ("nn_top1", "goal_hit_rate", "nearest neighbour, top-1"),
+    ("oneshot", "goal_hit_rate_prob", "one-shot per-cell classifier, probabilities"),
+    ("plmd", "goal_hit_rate", "PLMD, goal clusters of one sample"),
+    ("plmd", "goal_hit_rate_prob", "PLMD, probabilities"),
+)
+
+
+def goals(ctx: Context) -> Table:
+    """Goal hits per goal category: an overall rate hides which goals a method finds (on the
+    shipped models, PLMD finds TVs where the one-shot net finds plants)."""
+    run = ctx.evaluation("plmd")
+    categories = sorted(run.aggregate.get("plmd", {}).get("goal_hits_by_category") or {}) if run else []
+    columns = [Column(c, c, (), "rate", 3) for c in categories] + [Column("all", "all goals", (), "rate", 3)]
+    table = Table("goals", "Goal hits per goal category (the README's goal table)",
+                  "Held-out val pairs of the evaluation table; a hit: the method's goal place lies within 1 m of a "
+                  "hidden goal of that category; n: that category's goal trials.",
+                  ("method",), columns)
+    for variant, metric, label in GOAL_ROWS:
+        cells = {c: ctx.eval_cell(variant, metric, rate=True, category=c) for c in categories}
+        cells["all"] = ctx.eval_cell(variant, metric, rate=True)
+        table.rows.append(Row((label,), cells))
+    return table
