@@ -14,6 +14,9 @@ category's probability on the goal's unseen cells with its mean over the other u
 cells (the lift; per trial, its median), the largest probability per map, and the goal hit of
 evaluate's probability pick (1 m disc of most goal probability) after a softmax temperature on
 the belief (q ~ p^(1/tau) over every label; tau = 1 is evaluate's "goal hit (prob.)" exactly).
+`--draws K` averages each model's belief over K draws of x_T (draw 0 is evaluate's), and `--mix`
+also scores the mean of the listed models' beliefs as a model "mix": whether more draws or an
+ensemble find goals that one belief misses.
 `--png` draws every `--png-every`-th goal trial: input, truth, then each model's goal probability
 (white = the map's largest) with the goal's true cells in red and the pick's hit or miss at tau = 1.
 Measured on 2026-12-15 (val split of runs/data-h60): the model card's fine-tuning and end-share
@@ -41,13 +44,15 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--png", help="draw some goal trials with each model's goal probability here")
     ap.add_argument("--png-every", type=int, default=60, help="draw every n-th goal trial")
+    ap.add_argument("--draws", type=int, default=1, help="average each model's belief over this many noise draws of x_T")
+    ap.add_argument("--mix", action="store_true", help="also score the mean of the models' beliefs (model 'mix')")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
     from plmd_cli.data.store import open_dataset
     from plmd_cli.diffusion.complete import Completer, map_seed
-    from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN, labels_to_rgb
-    from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
+    from plmd_cli.labelmap import FREE, OBSTACLE, UNKNOWN, labels_to_rgb
+    from plmd_cli.report.evaluate import EvaluateConfig, goal_trials
 
     def group(labels: np.ndarray) -> np.ndarray:
         return np.select([labels == UNKNOWN, labels == FREE, labels == OBSTACLE], [0, 1, 2], 3)
@@ -58,54 +63,84 @@ def main() -> None:
     temperatures = [float(t) for t in args.temperatures.split(",")]
     out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
     drawn: dict[int, list] = {}  # goal trial number -> [input, truth, goal name, (probability, hit) per model]
-    for ck in args.checkpoints.split(","):
-        comp = Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision)
-        counts = np.zeros((4, 4), np.int64)
-        on_goal, elsewhere, peak = [], [], []
-        hits: dict[float, list[bool]] = {t: [] for t in temperatures}
-        trial = 0
-        for start in range(0, len(pairs), args.batch):
-            chunk = pairs[start : start + args.batch]
-            inp = np.stack([ds.read(p, "input") for p in chunk])
-            truth = np.stack([ds.read(p, "truth") for p in chunk])
-            # Evaluate completes one map per call: every map is map 0 of its call.
-            belief = comp.first_step_beliefs(inp, [map_seed(cfg.seed, 0)] * len(chunk))
-            region = (inp == UNKNOWN) & (truth != UNKNOWN)
-            np.add.at(counts, (group(truth[region]), group(belief.argmax(1)[region])), 1)
-            for b, pair in enumerate(chunk):
-                unseen = region[b]
-                trials = goal_trials(inp[b], truth[b], ds.palette, cfg.goals)
-                for lab in trials.values():
-                    goal = unseen & (truth[b] == lab)
-                    p = belief[b, lab]
-                    on_goal.append(p[goal].mean())
-                    elsewhere.append(p[unseen & ~goal].mean())
-                    peak.append(p[unseen].max())
-                mpp = ds.metres_per_pixel(pair)[0]
-                for t in temperatures:
-                    q = np.power(np.maximum(belief[b], 1e-12), 1.0 / t)
-                    cats = (q / q.sum(0))[CATEGORY_BASE : CATEGORY_BASE + ds.palette.n] * (inp[b] == UNKNOWN)
-                    hits[t] += goal_hits(None, trials, truth[b], ds.palette, mpp, cfg, cats).values()
-                for name, lab in trials.items():
-                    if args.png and trial % args.png_every == 0:
-                        row = drawn.setdefault(trial, [labels_to_rgb(inp[b], ds.palette),
+    names = args.checkpoints.split(",")
+    completers = [Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision) for ck in names]
+    if args.mix:
+        names.append("mix")
+    tallies = {ck: Tally(temperatures) for ck in names}
+    # Draw 0 is evaluate's: every map is map 0 of its call there. Further draws only re-noise x_T.
+    seeds = [map_seed(cfg.seed, 0)] + [7_919 * k + 13 for k in range(1, args.draws)]
+    trial = 0
+    for start in range(0, len(pairs), args.batch):
+        chunk = pairs[start : start + args.batch]
+        inp = np.stack([ds.read(p, "input") for p in chunk])
+        truth = np.stack([ds.read(p, "truth") for p in chunk])
+        beliefs = [np.mean([comp.first_step_beliefs(inp, [s] * len(chunk)) for s in seeds], axis=0)
+                   for comp in completers]
+        if args.mix:  # the mean of the models' beliefs, each a distribution over every label
+            beliefs.append(np.mean(beliefs, axis=0))
+        region = (inp == UNKNOWN) & (truth != UNKNOWN)
+        for ck, belief in zip(names, beliefs):
+            tallies[ck].counts += np.bincount(4 * group(truth[region]) + group(belief.argmax(1)[region]),
+                                              minlength=16).reshape(4, 4)
+        for b, pair in enumerate(chunk):
+            trials = goal_trials(inp[b], truth[b], ds.palette, cfg.goals)
+            mpp = ds.metres_per_pixel(pair)[0]
+            for ck, belief in zip(names, beliefs):
+                tallies[ck].add_pair(belief[b], inp[b], truth[b], region[b], trials, mpp, ds.palette, cfg)
+            for k, (name, lab) in enumerate(trials.items()):
+                if args.png and (trial + k) % args.png_every == 0:
+                    row = drawn.setdefault(trial + k, [labels_to_rgb(inp[b], ds.palette),
                                                        labels_to_rgb(truth[b], ds.palette), name])
-                        row.append((belief[b, lab] * (inp[b] == UNKNOWN), truth[b] == lab, hits[temperatures[0]][trial]))
-                    trial += 1
-        on_goal, elsewhere = np.array(on_goal), np.array(elsewhere)
-        rows = counts[1:] / np.maximum(counts[1:].sum(1, keepdims=True), 1)
-        out["models"][ck] = {"share_of_region": (counts[1:].sum(1) / counts.sum()).round(3).tolist(),
-                             "rows": rows.round(3).tolist(),
-                             "structure_accuracy": round(float(np.trace(counts[1:, 1:]) / counts.sum()), 3),
-                             "goal_trials": len(on_goal),
-                             "goal_lift": round(float(on_goal.mean() / elsewhere.mean()), 2),
-                             "goal_lift_median": round(float(np.median(on_goal / np.maximum(elsewhere, 1e-9))), 2),
-                             "goal_peak_probability": round(float(np.mean(peak)), 3),
-                             "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in hits.items()}}
+                    for ck, belief in zip(names, beliefs):
+                        row.append((belief[b, lab] * (inp[b] == UNKNOWN), truth[b] == lab,
+                                    tallies[ck].hits[temperatures[0]][trial + k]))
+            trial += len(trials)
+    out["draws"] = args.draws
+    out["models"] = {ck: t.summary() for ck, t in tallies.items()}
     if args.png:
-        draw_trials(drawn, [ck.rstrip("/").split("/")[-1] for ck in args.checkpoints.split(",")], temperatures[0]).save(args.png)
+        draw_trials(drawn, [ck.rstrip("/").split("/")[-1] for ck in names], temperatures[0]).save(args.png)
         out["png"] = args.png
     print(json.dumps(out, indent=2))
+
+
+class Tally:
+    """One model's counts over the split: true group x mode's group, and per goal trial the goal
+    probability on the goal's unseen cells, elsewhere, its peak, and the pick's hit per temperature."""
+
+    def __init__(self, temperatures: list[float]):
+        self.counts = np.zeros((4, 4), np.int64)
+        self.on_goal: list[float] = []
+        self.elsewhere: list[float] = []
+        self.peak: list[float] = []
+        self.hits: dict[float, list[bool]] = {t: [] for t in temperatures}
+
+    def add_pair(self, belief, inp, truth, unseen, trials, mpp, palette, cfg) -> None:
+        from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN
+        from plmd_cli.report.evaluate import goal_hits
+
+        for lab in trials.values():
+            goal = unseen & (truth == lab)
+            p = belief[lab]
+            self.on_goal.append(p[goal].mean())
+            self.elsewhere.append(p[unseen & ~goal].mean())
+            self.peak.append(p[unseen].max())
+        for t in self.hits:
+            q = np.power(np.maximum(belief, 1e-12), 1.0 / t)
+            cats = (q / q.sum(0))[CATEGORY_BASE : CATEGORY_BASE + palette.n] * (inp == UNKNOWN)
+            self.hits[t] += goal_hits(None, trials, truth, palette, mpp, cfg, cats).values()
+
+    def summary(self) -> dict:
+        counts, on_goal, elsewhere = self.counts, np.array(self.on_goal), np.array(self.elsewhere)
+        rows = counts[1:] / np.maximum(counts[1:].sum(1, keepdims=True), 1)
+        return {"share_of_region": (counts[1:].sum(1) / counts.sum()).round(3).tolist(),
+                "rows": rows.round(3).tolist(),
+                "structure_accuracy": round(float(np.trace(counts[1:, 1:]) / counts.sum()), 3),
+                "goal_trials": len(on_goal),
+                "goal_lift": round(float(on_goal.mean() / elsewhere.mean()), 2),
+                "goal_lift_median": round(float(np.median(on_goal / np.maximum(elsewhere, 1e-9))), 2),
+                "goal_peak_probability": round(float(np.mean(self.peak)), 3),
+                "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in self.hits.items()}}
 
 
 def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 2):
