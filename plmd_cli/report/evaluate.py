@@ -73,6 +73,7 @@ MODE = "plmd_mode"  # the plmd checkpoint's posterior mode (categorical head)
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
 ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + ("chance",)
 METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy", "accuracy_all")
+NOISES = ("per-pair", "shared")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
 EVALUATION_FORMAT = "plmd-evaluation"
 
@@ -90,6 +91,10 @@ class EvaluateConfig:
     samples: int = 1  # completions per pair; >1 scores their per-cell vote
     precision: str = "auto"  # sampling precision (see Completer)
     seed: int = 0
+    # "per-pair": each pair's noise comes from (seed, pair id), so the scores average over noise
+    # draws as well as pairs. "shared": every pair gets the same draw, as records made before
+    # 2026-12-21 did: a single sample then renders the same layout wherever the input says little.
+    noise: str = "per-pair"
     goals: tuple[str, ...] = OBJECTNAV_GOALS
     hit_radius_m: float = 1.0
     metres_per_pixel: float | None = None  # None: from dataset.json, else 0.05
@@ -105,6 +110,14 @@ class EvaluateConfig:
     def __post_init__(self) -> None:
         check_choice("reference", self.reference, ("truth", "target"))
         check_choice("sampler", self.sampler, SAMPLERS)
+        check_choice("noise", self.noise, NOISES)
+
+    def pair_seed(self, pair_id: str) -> int:
+        """The seed a pair's completions are drawn with (the same in every run with this seed)."""
+        if self.noise == "shared":
+            return self.seed
+        digest = hashlib.sha256(f"{self.seed}:{pair_id}".encode()).digest()
+        return int.from_bytes(digest[:4], "little")  # small: the Completer multiplies it into torch's seed
 
     def resolved_variants(self) -> tuple[str, ...]:
         if not self.variants:
@@ -346,7 +359,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
             model = "plmd" if v == MODE else v
             if model not in completed:
                 completion = completers[model].complete_all(
-                    [inp], steps=cfg.steps, sampler=cfg.sampler, seed=cfg.seed, samples=cfg.samples)[0]
+                    [inp], steps=cfg.steps, sampler=cfg.sampler, seed=cfg.pair_seed(pair["id"]), samples=cfg.samples)[0]
                 completed[model] = (completion, time.perf_counter() - tv)
             completion, model_seconds = completed[model]
             tv = time.perf_counter() - model_seconds  # each variant's time includes the shared chain run

@@ -106,11 +106,12 @@ class EvalRun:
     device: str | None
     sampler: str = "sde"
     reference: str = "truth"
+    noise: str = "shared"  # records before evaluate's --noise drew one noise for every pair
 
     def settings(self, model: ModelId | None) -> str:
         """How the learned variants were sampled and scored: cells of one table should agree."""
         steps = self.steps or (model.T if model else None)
-        return (f"{steps or '?'} steps, {self.samples} sample(s), {self.sampler}, "
+        return (f"{steps or '?'} steps, {self.samples} sample(s), {self.sampler}, {self.noise} noise, "
                 f"against the {self.reference}")
 
 
@@ -316,7 +317,8 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     pairs = dataset.get("pairs")
     return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
                    cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
-                   str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"))
+                   str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"),
+                   str(cfg.get("noise") or "shared"))
 
 
 def _add_hits_by_category(agg: dict, records) -> None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.store import open_dataset
 from plmd_cli.labelmap import FREE, UNKNOWN
 from plmd_cli.report.evaluate import (
@@ -125,6 +126,35 @@ def test_model_predictions_are_scored_like_the_baselines(toy):
     assert all(plmd["goal_hits"].values()) and plmd["goal_hits"]
     assert plmd["goal_hits_prob"] == plmd["goal_hits"] and plmd["accuracy"] == 1.0
     assert rec["variants"]["free"]["psnr"] < 100.0
+
+
+def test_each_pair_draws_its_own_noise_unless_shared(toy):
+    """One noise draw for every pair made a single sample render the same layout on every map of
+    the records before 2026-12-21; per-pair seeds come from (seed, pair id), so reruns agree."""
+    ds = open_dataset(toy)
+    pairs = ds.split("val")
+
+    class SeedRecorder(OracleCompleter):
+        def complete_all(self, maps, steps=None, sampler="sde", seed=0, samples=1):
+            seeds.append(seed)
+            return super().complete_all(maps, steps, sampler, seed, samples)
+
+    def seeds_of(**kw):
+        cfg = EvaluateConfig(data=str(toy), checkpoint="unused", variants=("plmd",), **kw)
+        for pair in pairs:
+            evaluate_pair(pair, ds, cfg.resolved_variants(), cfg, 0.1, None,
+                          {"plmd": SeedRecorder(ds.read(pair, "truth"))}, None)
+        out = list(seeds)
+        seeds.clear()
+        return out
+
+    seeds: list[int] = []
+    per_pair = seeds_of()
+    assert len(set(per_pair)) == len(pairs) > 1
+    assert seeds_of() == per_pair and seeds_of(seed=1) != per_pair
+    assert seeds_of(noise="shared", seed=3) == [3] * len(pairs)
+    with pytest.raises(PlmdError, match="--noise must be one of"):
+        EvaluateConfig(data=str(toy), noise="fresh")
 
 
 def test_toy_input_is_a_masked_target(toy):

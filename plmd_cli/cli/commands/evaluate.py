@@ -48,6 +48,7 @@ def register(app: typer.Typer) -> None:
         reference: Annotated[str, typer.Option("--reference", help="Score against 'truth' (the scene's true layout, when recorded) or 'target' (the explored map at step F, the paper's ground truth).")] = "truth",
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
         precision: Annotated[str, typer.Option(help="Sampling precision: auto (bf16 where available) | fp32.")] = "auto",
+        noise: Annotated[str, typer.Option("--noise", help="per-pair: each pair's noise from (seed, pair id); shared: one draw for every pair (records before 2026-12-21).")] = "per-pair",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
     ) -> None:
@@ -71,6 +72,7 @@ def register(app: typer.Typer) -> None:
             samples=samples,
             precision=precision,
             seed=seed,
+            noise=noise,
             metres_per_pixel=metres_per_pixel,
             retrieval_pool=retrieval_pool,
             reference=reference,
