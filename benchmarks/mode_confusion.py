@@ -45,6 +45,7 @@ def main() -> None:
     ap.add_argument("--png", help="draw some goal trials with each model's goal probability here")
     ap.add_argument("--png-every", type=int, default=60, help="draw every n-th goal trial")
     ap.add_argument("--draws", type=int, default=1, help="average each model's belief over this many noise draws of x_T")
+    ap.add_argument("--noise", default="per-pair", help="per-pair | shared: evaluate's --noise (its records before 2026-12-21: shared)")
     ap.add_argument("--mix", action="store_true", help="also score the mean of the models' beliefs (model 'mix')")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -59,7 +60,7 @@ def main() -> None:
 
     ds = open_dataset(args.data)
     pairs = ds.split(args.split)
-    cfg = EvaluateConfig(data=args.data)
+    cfg = EvaluateConfig(data=args.data, noise=args.noise)
     temperatures = [float(t) for t in args.temperatures.split(",")]
     out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
     drawn: dict[int, list] = {}  # goal trial number -> [input, truth, goal name, (probability, hit) per model]
@@ -68,14 +69,16 @@ def main() -> None:
     if args.mix:
         names.append("mix")
     tallies = {ck: Tally(temperatures) for ck in names}
-    # Draw 0 is evaluate's: every map is map 0 of its call there. Further draws only re-noise x_T.
-    seeds = [map_seed(cfg.seed, 0)] + [7_919 * k + 13 for k in range(1, args.draws)]
+    # Draw 0 is evaluate's (every map is map 0 of its call there); further draws only re-noise x_T
+    # (the offset as first measured, with --noise shared --seed 0).
+    def seeds(chunk, k):
+        return [map_seed(cfg.pair_seed(p["id"]), 0) + (7_919 * k + 13 if k else 0) for p in chunk]
     trial = 0
     for start in range(0, len(pairs), args.batch):
         chunk = pairs[start : start + args.batch]
         inp = np.stack([ds.read(p, "input") for p in chunk])
         truth = np.stack([ds.read(p, "truth") for p in chunk])
-        beliefs = [np.mean([comp.first_step_beliefs(inp, [s] * len(chunk)) for s in seeds], axis=0)
+        beliefs = [np.mean([comp.first_step_beliefs(inp, seeds(chunk, k)) for k in range(args.draws)], axis=0)
                    for comp in completers]
         if args.mix:  # the mean of the models' beliefs, each a distribution over every label
             beliefs.append(np.mean(beliefs, axis=0))
