@@ -32,6 +32,7 @@ step "4. where is a bed? (HDBSCAN clusters on the completed map)"
 plmd localize "$OUT/completed.png" --goal bed --overlay "$OUT/goal_overlay.png"
 
 step "5. map quality on the held-out house against the baselines"
+rm -rf "$OUT/eval"  # a fresh score each run: a folder left by another plmd version would be refused
 plmd evaluate --data "$OUT/data" --checkpoint "$CKPT" --split val --limit 6 --steps 25 --out "$OUT/eval"
 
 echo "demo outputs in $OUT: house-001000.png, partial.png, completed.png, goal_overlay.png, eval/grid.png" >&2
