@@ -20,7 +20,7 @@ ensemble find goals that one belief misses.
 `--png` draws every `--png-every`-th goal trial: input, truth, then each model's goal probability
 (white = the map's largest) with the goal's true cells in red and the pick's hit or miss at tau = 1.
 Measured on 2026-12-15 (val split of runs/data-h60): the model card's fine-tuning and end-share
-sections.
+sections; every figure measured before 2026-12-21 used one noise for all pairs (`--noise shared`).
 """
 
 from __future__ import annotations
