@@ -78,7 +78,9 @@ def main() -> None:
         chunk = pairs[start : start + args.batch]
         inp = np.stack([ds.read(p, "input") for p in chunk])
         truth = np.stack([ds.read(p, "truth") for p in chunk])
-        beliefs = [np.mean([comp.first_step_beliefs(inp, seeds(chunk, k)) for k in range(args.draws)], axis=0)
+        # A oneshot model has no noise to draw: one pass is all its draws.
+        beliefs = [np.mean([comp.first_step_beliefs(inp, seeds(chunk, k))
+                            for k in range(1 if comp.model.cfg.spec.oneshot else args.draws)], axis=0)
                    for comp in completers]
         if args.mix:  # the mean of the models' beliefs, each a distribution over every label
             beliefs.append(np.mean(beliefs, axis=0))

@@ -133,6 +133,7 @@ def test_each_pair_draws_its_own_noise_unless_shared(toy):
     the records before 2026-12-21; per-pair seeds come from (seed, pair id), so reruns agree."""
     ds = open_dataset(toy)
     pairs = ds.split("val")
+    seeds: list[int] = []
 
     class SeedRecorder(OracleCompleter):
         def complete_all(self, maps, steps=None, sampler="sde", seed=0, samples=1):
@@ -148,7 +149,6 @@ def test_each_pair_draws_its_own_noise_unless_shared(toy):
         seeds.clear()
         return out
 
-    seeds: list[int] = []
     per_pair = seeds_of()
     assert len(set(per_pair)) == len(pairs) > 1
     assert seeds_of() == per_pair and seeds_of(seed=1) != per_pair
