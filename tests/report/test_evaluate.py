@@ -68,8 +68,15 @@ def test_resume_skips_done_pairs_and_rejects_a_changed_config(toy, tmp_path):
     assert again["aggregate"] == first["aggregate"]
     from plmd_cli.core.errors import PlmdError
 
-    with pytest.raises(PlmdError, match="different configuration"):
+    with pytest.raises(PlmdError, match="different configuration") as refused:
         evaluate(EvaluateConfig(data=str(toy), variants=("free",), limit=3), tmp_path / "run")
+    assert "variants: ['free', 'unknown'] there, ['free'] here" in str(refused.value)
+    # A folder written before a setting existed names it, so an upgraded user sees why it is refused.
+    written = json.loads((tmp_path / "run" / "config.json").read_text())
+    del written["config"]["noise"]
+    (tmp_path / "run" / "config.json").write_text(json.dumps(written))
+    with pytest.raises(PlmdError, match="noise: missing there, 'per-pair' here\\)"):
+        evaluate(cfg, tmp_path / "run")
 
 
 def test_scores_against_the_target_without_truth(tmp_path):
