@@ -23,12 +23,22 @@ OBSTACLE_STEPS=${OBSTACLE_STEPS:-11000}; SEMANTIC_STEPS=${SEMANTIC_STEPS:-9000}
 OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage obstacle --steps "$OBSTACLE_STEPS" $(resume runs/ckpt/plmd-deep)
 OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage semantic --steps "$SEMANTIC_STEPS" --resume
 
+# 2b. An obstacle-only fine-tune with most of each batch at t = T (where an unseen cell has no signal
+#     and a completion is decided), on houses 0-179 (runs/data-s120 holds the first 120 houses of
+#     runs/data-s360: the same seeds, so the same explorations). Semantic network unchanged.
+plmd collect --scenes 120 --seed 60 --out runs/data-s120 --augment 2 --val-fraction 0 --workers 2
+FINETUNE_STEPS=${FINETUNE_STEPS:-3500}
+[ -f runs/ckpt/plmd-deep-obst75/config.json ] && FT_FROM=(--resume) || FT_FROM=(--init-from runs/ckpt/plmd-deep)
+FINETUNE=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --t-sampling late-end --end-share 0.75
+          --default-steps 25 --stage obstacle --steps "$FINETUNE_STEPS" --out runs/ckpt/plmd-deep-obst75)
+OMP_NUM_THREADS=2 plmd train "${FINETUNE[@]}" "${FT_FROM[@]}"
+
 # 3. The learned baseline: same data, same net, the same number of updates as both PLMD stages together.
 OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/oneshot-deep \
     --steps "$(( OBSTACLE_STEPS + SEMANTIC_STEPS ))" $(resume runs/ckpt/oneshot-deep)
 
 # 4. Ship the EMA weights and config (the optimizer state stays in runs/; loading does not need it).
-for pair in plmd-deep:plmd-deep-h420 oneshot-deep:oneshot-deep-h420; do
+for pair in plmd-deep-obst75:plmd-deep-h420 oneshot-deep:oneshot-deep-h420; do
   mkdir -p "checkpoints/${pair#*:}"
   cp "runs/ckpt/${pair%%:*}"/{config.json,model.safetensors} "checkpoints/${pair#*:}/"
 done
