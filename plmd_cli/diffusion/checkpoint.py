@@ -118,7 +118,11 @@ def model_card(model: PlmdModel, training: dict) -> str:
         last = info.get("history", [{}])[-1] if info.get("history") else {}
         lines.append(f"- {stage}: {info.get('steps_done', 0)} steps, done = {info.get('done')}, "
                      f"final loss {info.get('final_loss')}, last validation {last or 'none'}")
-    if not training.get("stages"):
+    src = training.get("init_from")
+    for stage, steps in (src or {}).get("steps", {}).items():
+        if stage not in training.get("stages", {}):
+            lines.append(f"- {stage}: inherited from {src['checkpoint']} ({steps} steps), not trained in this run")
+    if not training.get("stages") and not src:
         lines.append("- untrained")
     lines += ["", "## Use", "",
               "```python",
@@ -129,6 +133,29 @@ def model_card(model: PlmdModel, training: dict) -> str:
               "Completions are hypotheses for unknown cells only; observed cells are returned unchanged. "
               "The model knows only the layouts of its training data.", ""]
     return "\n".join(lines)
+
+
+def training_budget(cfg: dict) -> tuple[dict[str, int], float]:
+    """The steps behind each network of a checkpoint and the seconds they took: this run's plus,
+    for a run started from another checkpoint's weights (--init-from), everything behind those."""
+    training = cfg.get("training", {})
+    src = training.get("init_from", {})
+    steps, seconds = dict(src.get("steps", {})), float(src.get("seconds") or 0.0)
+    for stage, info in training.get("stages", {}).items():
+        steps[stage] = steps.get(stage, 0) + int(info.get("steps_done", 0))
+        seconds += float(info.get("seconds") or 0.0)
+    return steps, seconds
+
+
+def semantic_trained(cfg: dict) -> bool:
+    """Whether the checkpoint's semantic network finished training: in this run, or, for a run that
+    started from another checkpoint's weights (--init-from) and did not train it, in that one (an
+    obstacle-only fine-tune keeps the source's semantic network)."""
+    training = cfg.get("training", {})
+    own = training.get("stages", {}).get("semantic")
+    if own is not None:
+        return bool(own.get("done"))
+    return training.get("init_from", {}).get("steps", {}).get("semantic", 0) > 0
 
 
 def read_checkpoint_config(path: str | os.PathLike) -> dict:

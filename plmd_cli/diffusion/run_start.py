@@ -17,6 +17,7 @@ from plmd_cli.diffusion.checkpoint import (
     model_state,
     read_checkpoint_config,
     read_weights,
+    training_budget,
 )
 from plmd_cli.diffusion.config import LEGACY_MODEL_FIELDS, TrainConfig
 from plmd_cli.diffusion.model import PlmdModel
@@ -99,5 +100,8 @@ def init_from(src: Path, model, ema_model, summary, stages) -> dict:
         load_model_state(m, state, src / "model.safetensors")
     old = ck.get("training", {}).get("stages", {})
     summary["stages"] = {"obstacle": old["obstacle"]} if "obstacle" in old and "obstacle" not in stages else {}
-    summary["init_from"] = {"checkpoint": str(src), "steps": {st: info.get("steps_done", 0) for st, info in old.items()}}
+    # Everything behind src's networks, its own init_from included, so that a fine-tune of a
+    # fine-tune still knows its semantic network is trained and what the whole budget was.
+    steps, seconds = training_budget(ck)
+    summary["init_from"] = {"checkpoint": str(src), "steps": steps, "seconds": round(seconds, 2)}
     return summary

@@ -26,6 +26,7 @@ from typing import Callable
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes
+from plmd_cli.diffusion.checkpoint import training_budget
 from plmd_cli.diffusion.config import TrainConfig
 from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, BenchNeed, EvalNeed, ModelSpec, NavNeed, weights_key
 
@@ -78,6 +79,10 @@ class Planner:
         dm = report.default
         self.training = (dm.config or {}).get("training") or {}
         self.data = cfg.data or self.training.get("dataset")
+        if "init_from" in self.training:
+            self.notes.append(f"the default checkpoint {dm.path} is a fine-tune (of the weights then at {self.training['init_from']['checkpoint']}): "
+                              "planned checkpoints get its whole step budget but the fine-tune's data and settings "
+                              "(pass --data to choose the data).")
 
     # ---- paths ---------------------------------------------------------------------------------
 
@@ -124,14 +129,11 @@ class Planner:
         return f"ckpt-{model.name(self.report.default.spec)}"
 
     def _budget(self) -> tuple[int, int, float]:
-        stages = self.training.get("stages") or {}
-        if not stages:
+        steps, seconds = training_budget({"training": self.training})
+        if not steps:
             raise PlmdError(f"{self.report.default.path} records no training stages, so the ablation checkpoints have "
                             "no budget to copy; pass --checkpoint with a checkpoint that plmd train wrote.")
-        obstacle = int(stages.get("obstacle", {}).get("steps_done", 0))
-        semantic = int(stages.get("semantic", {}).get("steps_done", 0))
-        seconds = sum(float(s.get("seconds") or 0.0) for s in stages.values())
-        return obstacle, semantic, seconds
+        return steps.get("obstacle", 0), steps.get("semantic", 0), seconds
 
     def _recipe(self) -> list[str]:
         recorded = self.training.get("train_config") or {}

@@ -8,7 +8,7 @@ import torch
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.torch_dataset import LabelMapPairs
-from plmd_cli.diffusion.checkpoint import load_checkpoint
+from plmd_cli.diffusion.checkpoint import load_checkpoint, read_checkpoint_config, semantic_trained, training_budget
 from plmd_cli.diffusion.complete import Completer
 from plmd_cli.diffusion.model import ModelConfig, PlmdModel
 from plmd_cli.diffusion.sample import sample_chains
@@ -89,6 +89,18 @@ def test_init_from_starts_exactly_where_the_source_was_and_keeps_training(tiny_d
     ft = tmp_path / "ft"
     train(_cfg(tiny_dataset, ft, stage="obstacle", steps=2, self_condition=True, init_from=str(src)))
     assert "semantic" not in json.loads((ft / "config.json").read_text())["training"]["stages"]
+    # ... which keeps the source's trained semantic network, so `plmd complete` does not warn of an
+    # untrained one; a fine-tune of that fine-tune still knows it.
+    assert semantic_trained(read_checkpoint_config(ft)) and "semantic: inherited from" in (ft / "MODEL_CARD.md").read_text()
+    ft2 = tmp_path / "ft2"
+    train(_cfg(tiny_dataset, ft2, stage="obstacle", steps=1, self_condition=True, init_from=str(ft)))
+    # ... and the whole budget behind its weights: the source's 3 + 3, then 2 obstacle steps, then 1.
+    assert read_checkpoint_config(ft2)["training"]["init_from"]["steps"] == {"obstacle": 5, "semantic": 3}
+    assert training_budget(read_checkpoint_config(ft2))[0] == {"obstacle": 6, "semantic": 3}
+    assert semantic_trained(read_checkpoint_config(ft2))
+    obstacle_only = tmp_path / "obstacle-only"
+    train(_cfg(tiny_dataset, obstacle_only, stage="obstacle", steps=1))
+    assert not semantic_trained(read_checkpoint_config(obstacle_only))
     train(_cfg(tiny_dataset, ft, stage="semantic", steps=2, self_condition=True, init_from=str(src), resume=True))
     stages = json.loads((ft / "config.json").read_text())["training"]["stages"]
     assert stages["obstacle"]["steps_done"] == 2 and stages["semantic"]["steps_done"] == 2

@@ -42,6 +42,7 @@ def register(app: typer.Typer) -> None:
         from plmd_cli.diffusion.config import default_checkpoint_dir
 
         checkpoint = checkpoint or default_checkpoint_dir()
+        from plmd_cli.diffusion.checkpoint import semantic_trained
         from plmd_cli.diffusion.complete import Completer
         from plmd_cli.labelmap import labels_to_tensor, write_label_map, write_map_tensor
         from plmd_cli.labelmap.io import TENSOR_SUFFIXES
@@ -52,8 +53,7 @@ def register(app: typer.Typer) -> None:
         completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin,
                                    precision=precision)
         pal = completer.palette
-        stages = completer.config.get("training", {}).get("stages", {})
-        if not stages.get("semantic", {}).get("done"):
+        if not semantic_trained(completer.config):
             console.print(f"[yellow]warning:[/] {checkpoint} has no finished semantic stage; "
                           "its completions come from an untrained or partly trained network.")
         folder = src.is_dir()
