@@ -1,7 +1,9 @@
-"""Settings files: `--config file.toml` onto frozen config dataclasses (stdlib tomllib)."""
+"""Settings files: `--config file.toml` onto frozen config dataclasses (stdlib tomllib); comparing
+the settings a run folder was written with against a resumed run's."""
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 
@@ -54,3 +56,31 @@ def read_toml_settings(path: Path, table: str, defaults: dict) -> dict:
         if not _type_ok(value, defaults[key]):
             raise PlmdError(f"--config {path}: '{key}' must be a {type(defaults[key]).__name__}, got {value!r}.")
     return dict(doc)
+
+
+def flatten(d: dict, prefix: str = "") -> dict:
+    """{"a.b": v} for {"a": {"b": v}}: nested settings as one level of dotted names."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def changed_settings(old: dict, new: dict, ignore: tuple[str, ...] = (), limit: int = 3) -> str:
+    """The settings in which a run folder's record `old` differs from this run's `new`, e.g.
+    "config.noise: missing there, 'per-pair' here", so that a refused resume says why (a user whose
+    plmd gained a setting since the folder was written sees which). Top-level keys in `ignore` may
+    differ. Empty when nothing else does."""
+    as_json = lambda d: json.loads(json.dumps({k: v for k, v in d.items() if k not in ignore}, default=str))
+    a, b = flatten(as_json(old)), flatten(as_json(new))  # as written to disk: tuples are lists there
+
+    def shown(d: dict, k: str, where: str) -> str:
+        text = repr(d[k]) if k in d else "missing"
+        return (text if len(text) <= 40 else text[:37] + "...") + f" {where}"
+
+    keys = [k for k in dict.fromkeys([*a, *b]) if a.get(k, ...) != b.get(k, ...)]
+    lines = [f"{k}: {shown(a, k, 'there')}, {shown(b, k, 'here')}" for k in keys[:limit]]
+    return "; ".join(lines) + (f"; and {len(keys) - limit} more" if len(keys) > limit else "")

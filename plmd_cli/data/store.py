@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plmd_cli.core.config import changed_settings
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_json, atomic_write_text, read_jsonl, sha256_file
 from plmd_cli.labelmap import Palette, load_palette, load_recorded_palette, read_label_map, write_label_map
@@ -57,10 +58,10 @@ class DatasetWriter:
                 old = json.loads(cfg_path.read_text())
             except (OSError, json.JSONDecodeError):
                 raise PlmdError(f"{cfg_path} is unreadable; delete {self.root} or choose another --out.") from None
-            if old != json.loads(json.dumps(self.config, sort_keys=True)):
-                changed = sorted(k for k in set(old) | set(self.config) if old.get(k) != self.config.get(k))
+            changed = changed_settings(old, self.config)
+            if changed:
                 raise PlmdError(
-                    f"{self.root} holds a collection made with other settings ({', '.join(changed)}); "
+                    f"{self.root} holds a collection made with other settings ({changed}); "
                     "rerun with the same flags to resume, or choose another --out."
                 )
         elif self.root.exists() and any(self.root.iterdir()):

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Callable
 
 from plmd_cli import __version__
+from plmd_cli.core.config import changed_settings
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl, sha256_file
 from plmd_cli.core.provenance import machine
@@ -110,11 +111,6 @@ def run_document(spec: RunSpec, episodes_path: Path, scene_set: str, num_episode
     }
 
 
-def _same_run(old: dict, new: dict) -> bool:
-    strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}
-    return json.dumps(strip(old), sort_keys=True, default=str) == json.dumps(strip(new), sort_keys=True, default=str)
-
-
 def _no_progress(n: int = 1, status: str | None = None) -> None:
     return None
 
@@ -142,8 +138,10 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
             old = json.loads(run_json.read_text())
         except ValueError:
             old = {}
-        if not _same_run(old, doc):
-            raise PlmdError(f"{folder} holds a navigation run with other settings; use another --out, or delete it to start over.")
+        changed = changed_settings(old, doc, ignore=VOLATILE)
+        if changed:
+            raise PlmdError(f"{folder} holds a navigation run with other settings ({changed}); use another --out, "
+                            "or delete it to start over.")
     atomic_write_json(run_json, doc)
     done = {r["episode_id"] for r in records}
     todo = [e for e in mine if e.episode_id not in done]

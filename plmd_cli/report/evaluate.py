@@ -48,6 +48,7 @@ from typing import Callable
 
 import numpy as np
 
+from plmd_cli.core.config import changed_settings
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
 from plmd_cli.core.provenance import provenance
@@ -311,20 +312,6 @@ def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int
 # ---- the run -------------------------------------------------------------------------------------
 
 
-def changed_settings(old: dict, new: dict, limit: int = 3) -> str:
-    """The settings in which a run folder's config differs from this run's, e.g. "noise: missing there,
-    'per-pair' here", so that a user whose plmd gained a setting since the folder was written sees why
-    it is refused. Empty when they are equal."""
-    old_cfg, new_cfg = old.get("config", {}), new.get("config", {})
-    keys = [k for k in dict.fromkeys([*old_cfg, *new_cfg]) if old_cfg.get(k, ...) != new_cfg.get(k, ...)]
-    shown = [f"{k}: " + ("missing there" if k not in old_cfg else repr(old_cfg[k]) + " there") + ", "
-             + ("missing here" if k not in new_cfg else repr(new_cfg[k]) + " here") for k in keys[:limit]]
-    others = [k for k in dict.fromkeys([*old, *new]) if k != "config" and k not in keys and old.get(k) != new.get(k)]
-    shown += [{"checkpoint_files": "the checkpoint's weights", "pairs": "the pairs"}.get(k, k) for k in others]
-    more = len(keys) - limit
-    return "; ".join(shown) + (f"; and {more} more setting(s)" if more > 0 else "")
-
-
 def _load_completer(checkpoint: str, ds: Dataset, cfg: EvaluateConfig):
     from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
 
@@ -438,7 +425,7 @@ def evaluate(
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"
     if config_path.exists():
-        changed = changed_settings(json.loads(config_path.read_text()), json.loads(json.dumps(config_doc)))
+        changed = changed_settings(json.loads(config_path.read_text()), config_doc)
         if changed:
             raise PlmdError(
                 f"{out_dir} holds an evaluation with a different configuration ({changed}); pass another --out "

@@ -20,6 +20,7 @@ import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from plmd_cli.core.config import flatten
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.diffusion.checkpoint import CHECKPOINT_FORMAT, checkpoint_identity, read_checkpoint_config
 from plmd_cli.report.metrics import goal_hits_by_category
@@ -190,16 +191,6 @@ def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None,
 # ---- navigation ----------------------------------------------------------------------------------
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def plmd_command(argv, name: str) -> tuple[str, ...] | None:
     """A recorded sys.argv (`/path/.venv/bin/plmd navigate ...`, `.../plmd_cli/__main__.py navigate
     ...`) as the command a user types: ('plmd', 'navigate', ...); None if it is not one."""
@@ -279,7 +270,7 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
     sh = doc.get("shard")
     shard = (int(sh[0]), int(sh[1])) if isinstance(sh, list) and len(sh) == 2 and all(isinstance(x, int) for x in sh) else None
     nav = (doc.get("config") or {}).get("nav") if isinstance(doc.get("config"), dict) else None
-    settings = tuple(sorted((k, json.dumps(v, sort_keys=True)) for k, v in _flatten(nav or {}).items()
+    settings = tuple(sorted((k, json.dumps(v, sort_keys=True)) for k, v in flatten(nav or {}).items()
                             if k not in ("task", "strategy")))
     return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
                   n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),

@@ -108,7 +108,7 @@ def test_unreadable_scene_folder_exits_1(tmp_path, cli):
 def test_other_settings_in_the_same_folder_refused(reference, cli):
     out, _ = reference
     code, _, err = cli("collect", *TINY[:-2], "--seed", "4", "--out", out)
-    assert code == 1 and "other settings" in err
+    assert code == 1 and "other settings" in err and "seed: 1 there, 4 here" in " ".join(err.split())
 
 
 def test_scene_dir_of_house_files(tmp_path):

@@ -104,7 +104,7 @@ def test_shards_cover_every_episode_once(reference, house_dir, episodes_file, tm
 def test_other_settings_in_the_same_folder_are_refused(reference, house_dir, episodes_file, cli):
     out, _ = reference
     code, _, err = cli("navigate", "--episodes", episodes_file, *_args(house_dir)[:-2], "--seed", "9", "--out", out)
-    assert code == 1 and "other settings" in err
+    assert code == 1 and "other settings" in err and "seed: " in err and "9 here" in " ".join(err.split())
 
 
 @pytest.mark.parametrize("args,needle", [
