@@ -129,7 +129,7 @@ class Planner:
         return f"ckpt-{model.name(self.report.default.spec)}"
 
     def _budget(self) -> tuple[int, int, float]:
-        steps, seconds = training_budget({"training": self.training})
+        steps, seconds = training_budget(self.report.default.config or {})
         if not steps:
             raise PlmdError(f"{self.report.default.path} records no training stages, so the ablation checkpoints have "
                             "no budget to copy; pass --checkpoint with a checkpoint that plmd train wrote.")
