@@ -27,7 +27,7 @@ OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage semantic --steps "$SEMANTIC_ST
 #     and a completion is decided), on houses 0-179 (runs/data-s120 holds the first 120 houses of
 #     runs/data-s360: the same seeds, so the same explorations). Semantic network unchanged.
 plmd collect --scenes 120 --seed 60 --out runs/data-s120 --augment 2 --val-fraction 0 --workers 2
-FINETUNE_STEPS=${FINETUNE_STEPS:-3500}   # fp32, 2 threads, a 2-core AMD EPYC: 34 min
+FINETUNE_STEPS=${FINETUNE_STEPS:-9000}   # fp32, 2 threads, a 2-core AMD EPYC: ~0.6 s per step, 90 min
 # "${SHARED[@]:2}": the shared flags without their --data. Rerunning resumes; the same steps give the same bits.
 [ -f runs/ckpt/plmd-deep-obst75/config.json ] && FT_FROM=(--resume) || FT_FROM=(--init-from runs/ckpt/plmd-deep)
 FINETUNE=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --t-sampling late-end --end-share 0.75
