@@ -16,11 +16,14 @@ evaluate's probability pick (1 m disc of most goal probability) after a softmax 
 the belief (q ~ p^(1/tau) over every label; tau = 1 is evaluate's "goal hit (prob.)" exactly).
 `--draws K` averages each model's belief over K draws of x_T (draw 0 is evaluate's), and `--mix`
 also scores the mean of the listed models' beliefs as a model "mix": whether more draws or an
-ensemble find goals that one belief misses.
+ensemble find goals that one belief misses. `--belief-steps 0,8,16,24` scores the belief of later
+steps of the same chain run too (and `--step-mean` their mean): there the semantic net sees an
+obstacle guide that has committed to a structure.
 `--png` draws every `--png-every`-th goal trial: input, truth, then each model's goal probability
 (white = the map's largest) with the goal's true cells in red and the pick's hit or miss at tau = 1.
 Measured on 2026-12-15 (val split of runs/data-h60): the model card's fine-tuning and end-share
 sections; every figure measured before 2026-12-21 used one noise for all pairs (`--noise shared`).
+`--belief-steps`, 2026-12-22: the README's Map quality (later steps find fewer goals).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ def main() -> None:
     ap.add_argument("--checkpoints", required=True, help="comma list of checkpoint folders")
     ap.add_argument("--split", default="val")
     ap.add_argument("--temperatures", default="1", help="comma list of softmax temperatures for the goal hits")
+    ap.add_argument("--limit", type=int, help="the first N pairs of the split only")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--png", help="draw some goal trials with each model's goal probability here")
@@ -47,6 +51,9 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=1, help="average each model's belief over this many noise draws of x_T")
     ap.add_argument("--noise", default="per-pair", help="per-pair | shared: evaluate's --noise (its records before 2026-12-21: shared)")
     ap.add_argument("--mix", action="store_true", help="also score the mean of the models' beliefs (model 'mix')")
+    ap.add_argument("--belief-steps", default="0", help="comma list of chain steps (0: the first) whose beliefs to score; "
+                    "a diffusion model's entries are then named CKPT@K")
+    ap.add_argument("--step-mean", action="store_true", help="also score the mean of those steps' beliefs (CKPT@mean)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -59,13 +66,20 @@ def main() -> None:
         return np.select([labels == UNKNOWN, labels == FREE, labels == OBSTACLE], [0, 1, 2], 3)
 
     ds = open_dataset(args.data)
-    pairs = ds.split(args.split)
+    pairs = ds.split(args.split)[: args.limit]
     cfg = EvaluateConfig(data=args.data, noise=args.noise)
     temperatures = [float(t) for t in args.temperatures.split(",")]
     out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
     drawn: dict[int, list] = {}  # goal trial number -> [input, truth, goal name, (probability, hit) per model]
-    names = args.checkpoints.split(",")
-    completers = [Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision) for ck in names]
+    checkpoints = args.checkpoints.split(",")
+    completers = [Completer.load(ck, device="cpu", palette=ds.palette, precision=cfg.precision) for ck in checkpoints]
+    at = [int(k) for k in args.belief_steps.split(",")]
+    # One entry per scored belief: a oneshot model has one; a diffusion model one per listed step (+ their mean).
+    def entries(ck, comp):
+        if comp.model.cfg.spec.oneshot or (at == [0] and not args.step_mean):
+            return [ck]
+        return [f"{ck}@{k}" for k in at] + ([f"{ck}@mean"] if args.step_mean else [])
+    names = [name for ck, comp in zip(checkpoints, completers) for name in entries(ck, comp)]
     if args.mix:
         names.append("mix")
     tallies = {ck: Tally(temperatures) for ck in names}
@@ -78,12 +92,16 @@ def main() -> None:
         chunk = pairs[start : start + args.batch]
         inp = np.stack([ds.read(p, "input") for p in chunk])
         truth = np.stack([ds.read(p, "truth") for p in chunk])
-        # A oneshot model has no noise to draw: one pass is all its draws.
-        beliefs = [np.mean([comp.first_step_beliefs(inp, seeds(chunk, k))
-                            for k in range(1 if comp.model.cfg.spec.oneshot else args.draws)], axis=0)
-                   for comp in completers]
-        if args.mix:  # the mean of the models' beliefs, each a distribution over every label
-            beliefs.append(np.mean(beliefs, axis=0))
+        beliefs, firsts = [], []
+        for comp in completers:
+            if comp.model.cfg.spec.oneshot:  # no noise to draw, no chain: one pass is all its beliefs
+                beliefs.append(comp.first_step_beliefs(inp, seeds(chunk, 0)))
+            else:  # (steps, B, L, H, W), each step averaged over the draws
+                per_step = np.mean([comp.step_beliefs(inp, seeds(chunk, k), at) for k in range(args.draws)], axis=0)
+                beliefs += list(per_step) + ([per_step.mean(0)] if args.step_mean else [])
+            firsts.append(beliefs[-1] if comp.model.cfg.spec.oneshot else beliefs[-len(at) - args.step_mean])
+        if args.mix:  # the mean of the models' (first listed step's) beliefs, each a distribution over every label
+            beliefs.append(np.mean(firsts, axis=0))
         region = (inp == UNKNOWN) & (truth != UNKNOWN)
         for ck, belief in zip(names, beliefs):
             tallies[ck].counts += np.bincount(4 * group(truth[region]) + group(belief.argmax(1)[region]),

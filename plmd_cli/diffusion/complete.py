@@ -28,7 +28,7 @@ from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.device import autocast_dtype, resolve_device
 from plmd_cli.diffusion.model import PlmdModel
 from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, check_choice
-from plmd_cli.diffusion.sample import first_step_belief, predict_labels
+from plmd_cli.diffusion.sample import predict_labels, step_beliefs
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
     UNKNOWN,
@@ -274,11 +274,15 @@ class Completer:
         """(B, R, R) label grids at model resolution -> the belief over every label (B, L, R, R) that
         complete_all reads its mode and probabilities from, for map i seeded with seeds[i] (complete_all
         seeds map i of a call with map_seed(seed, i)), without running the rest of the chain."""
+        return self.step_beliefs(small, seeds, (0,), steps)[0]
+
+    def step_beliefs(self, small: np.ndarray, seeds: list[int], at=(0,), steps: int | None = None) -> list[np.ndarray]:
+        """first_step_beliefs at each step index of `at` of the same chain run (sample.step_beliefs)."""
         inp = torch.from_numpy(small.astype(np.int64)).to(self.device)
         gens = [torch.Generator().manual_seed(s) for s in seeds]
         with self._precision():
-            belief = first_step_belief(self.model, inp, self.default_steps if steps is None else steps, gens)
-        return belief.float().cpu().numpy()
+            beliefs = step_beliefs(self.model, inp, tuple(at), self.default_steps if steps is None else steps, gens)
+        return [b.float().cpu().numpy() for b in beliefs]
 
     def _precision(self):
         return torch.autocast(self.device.type, dtype=self.autocast or torch.bfloat16, enabled=self.autocast is not None)

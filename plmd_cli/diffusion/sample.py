@@ -86,18 +86,19 @@ def sample_chains(
     generator=None,  # a torch.Generator, or a list of them (one per batch item)
     on_step: Callable[[int], None] | None = None,
     extras: dict | None = None,
-    first_step_only: bool = False,
+    stop_after: int | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Run both chains from x_T = mu + lambda z; returns (main, guide) images clamped to [0, 1].
 
-    `first_step_only` stops after the first step of the `steps` grid: the states are then not
-    completions, but extras hold the first step's belief exactly as a full run would (the same
-    draws), at a `steps`-th of the cost.
+    `stop_after` k runs only the first k steps of the `steps` grid: the states are then not
+    completions, but extras hold those steps' beliefs exactly as a full run would (the same
+    draws), at k / `steps` of the cost.
 
     With categorical networks and an `extras` dict: extras["probs"] (and extras["guide_probs"])
     receive the main (and guide) network's class probabilities at the first step (B, K, H, W),
     the model's marginal belief p(x0 | x_T, mu) about every cell; extras["main_last"] /
     extras["guide_last"] those of the last step, which decode the completion (predict_labels).
+    A list under extras["per_step"] receives (main, guide) probabilities of every step.
     """
     if sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {sampler!r}")
@@ -107,8 +108,8 @@ def sample_chains(
     if model.has_guide:
         c = mu_guide + sde.max_sigma * _randn(mu_guide, generator)
     grid = timesteps(sde.T, steps)
-    if first_step_only:
-        grid = grid[:2]  # the main net's first step still sees the guide at the grid's second time
+    if stop_after is not None:
+        grid = grid[: stop_after + 1]  # the main net's step k still sees the guide at the grid's time k + 1
     sc_guide = sc_main = None  # self-conditioning: each net's estimate from the step before
     for t, s in zip(grid[:-1], grid[1:]):
         if c is not None:
@@ -120,6 +121,8 @@ def sample_chains(
             if c is not None:
                 extras.setdefault("guide_probs", guide_probs)
                 extras["guide_last"] = guide_probs
+            if "per_step" in extras:
+                extras["per_step"].append((main_probs, guide_probs if c is not None else None))
         if on_step is not None:
             on_step(t)
     return x.clamp(0, 1), (c.clamp(0, 1) if c is not None else None)
@@ -150,14 +153,25 @@ def first_step_belief(model: PlmdModel, inp: torch.Tensor, steps=None, generator
     predict_labels(..., extras) computes it with the same `steps` and generator, without the rest
     of the chain. Observed cells are not pinned. With `steps` unlike the caller's, the semantic net
     sees the guide at another time: steps=1 hands it a clean obstacle draw it was never trained on."""
+    return step_beliefs(model, inp, (0,), steps, generator)[0]
+
+
+@torch.inference_mode()
+def step_beliefs(model: PlmdModel, inp: torch.Tensor, at=(0,), steps=None, generator=None) -> list[torch.Tensor]:
+    """Label grids (B, H, W) -> the belief over every label (B, L, H, W) at each step index of
+    `at` (0: the first step) of one chain run, as first_step_belief computes step 0. Later steps'
+    semantic net sees a guide that has committed to a structure, and a semantic state that has
+    begun to commit to its own draw. Runs up to the largest index only. A oneshot model's one
+    prediction stands for every step."""
     codec, spec = model.codec, model.cfg.spec
     if spec.oneshot:
-        return oneshot_probabilities(model, codec.main(inp))
+        return [oneshot_probabilities(model, codec.main(inp))] * len(at)
     if not model.cfg.categorical:
-        raise ValueError("a first-step belief needs a categorical head")
-    extras: dict = {}
-    sample_chains(model, codec.main(inp), codec.guide(inp), steps, "sde", generator, extras=extras, first_step_only=True)
-    return label_probabilities(model, extras["probs"], extras.get("guide_probs"))
+        raise ValueError("a step's belief needs a categorical head")
+    extras: dict = {"per_step": []}
+    sample_chains(model, codec.main(inp), codec.guide(inp), steps, "sde", generator, extras=extras,
+                  stop_after=max(at) + 1)
+    return [label_probabilities(model, *extras["per_step"][k]) for k in at]
 
 
 @torch.inference_mode()

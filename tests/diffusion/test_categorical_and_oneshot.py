@@ -142,3 +142,24 @@ def test_first_step_belief_is_the_full_runs_first_step_at_the_same_steps():
     belief = first_step_belief(model, inp, steps=5, generator=gens())
     torch.testing.assert_close(belief, extras["label_probs"])
     assert len(calls) == 1  # one step of the five, not the chain
+
+
+def test_step_beliefs_are_the_full_runs_beliefs_at_those_steps():
+    from plmd_cli.diffusion.sample import label_probabilities, sample_chains, step_beliefs
+
+    torch.manual_seed(0)
+    model = PlmdModel(ModelConfig(arch="tiny", resolution=16, T=10, head="categorical"), PAL).eval()
+    inp = torch.full((2, 16, 16), UNKNOWN, dtype=torch.long)
+    inp[:, :6] = CATEGORY_BASE
+    gens = lambda: [torch.Generator().manual_seed(s) for s in (3, 4)]  # noqa: E731
+    extras: dict = {"per_step": []}
+    with torch.inference_mode():
+        sample_chains(model, model.codec.main(inp), model.codec.guide(inp), 5, "sde", gens(), extras=extras)
+    assert len(extras["per_step"]) == 5
+    calls = []
+    model.main_net.register_forward_hook(lambda *_: calls.append(1))
+    first, third = step_beliefs(model, inp, (0, 2), steps=5, generator=gens())
+    assert len(calls) == 3  # the chain up to step 2, not all five steps
+    torch.testing.assert_close(first, label_probabilities(model, *extras["per_step"][0]))
+    torch.testing.assert_close(third, label_probabilities(model, *extras["per_step"][2]))
+    assert not torch.allclose(first, third)  # the chain moved: a later step is another belief
