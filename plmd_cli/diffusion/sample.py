@@ -168,6 +168,9 @@ def step_beliefs(model: PlmdModel, inp: torch.Tensor, at=(0,), steps=None, gener
         return [oneshot_probabilities(model, codec.main(inp))] * len(at)
     if not model.cfg.categorical:
         raise ValueError("a step's belief needs a categorical head")
+    n_steps = len(timesteps(model.sde.T, steps)) - 1
+    if min(at) < 0 or max(at) >= n_steps:
+        raise ValueError(f"step indices {list(at)} outside the chain's {n_steps} steps")
     extras: dict = {"per_step": []}
     sample_chains(model, codec.main(inp), codec.guide(inp), steps, "sde", generator, extras=extras,
                   stop_after=max(at) + 1)

@@ -163,3 +163,5 @@ def test_step_beliefs_are_the_full_runs_beliefs_at_those_steps():
     torch.testing.assert_close(first, label_probabilities(model, *extras["per_step"][0]))
     torch.testing.assert_close(third, label_probabilities(model, *extras["per_step"][2]))
     assert not torch.allclose(first, third)  # the chain moved: a later step is another belief
+    with pytest.raises(ValueError, match="outside the chain's 5 steps"):
+        step_beliefs(model, inp, (5,), steps=5, generator=gens())
