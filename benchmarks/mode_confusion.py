@@ -95,11 +95,12 @@ def main() -> None:
         beliefs, firsts = [], []
         for comp in completers:
             if comp.model.cfg.spec.oneshot:  # no noise to draw, no chain: one pass is all its beliefs
-                beliefs.append(comp.first_step_beliefs(inp, seeds(chunk, 0)))
+                mine = [comp.first_step_beliefs(inp, seeds(chunk, 0))]
             else:  # (steps, B, L, H, W), each step averaged over the draws
                 per_step = np.mean([comp.step_beliefs(inp, seeds(chunk, k), at) for k in range(args.draws)], axis=0)
-                beliefs += list(per_step) + ([per_step.mean(0)] if args.step_mean else [])
-            firsts.append(beliefs[-1] if comp.model.cfg.spec.oneshot else beliefs[-len(at) - args.step_mean])
+                mine = list(per_step) + ([per_step.mean(0)] if args.step_mean else [])
+            beliefs += mine
+            firsts.append(mine[0])
         if args.mix:  # the mean of the models' (first listed step's) beliefs, each a distribution over every label
             beliefs.append(np.mean(firsts, axis=0))
         region = (inp == UNKNOWN) & (truth != UNKNOWN)
