@@ -107,7 +107,9 @@ def model_card(model: PlmdModel, training: dict) -> str:
                      f" (cross-entropy weight {tc.get('ce_weight', 0)}), t sampling `{tc.get('t_sampling', 'uniform')}`"
                      + (f" ({tc.get('end_share', 0.25)} of each batch at t = T)" if tc.get("t_sampling") == "late-end" else "")
                      + ", "
-                     f"supervision `{tc.get('supervision')}`, lr {tc.get('lr')}, batch {tc.get('batch_size')}, "
+                     f"supervision `{tc.get('supervision')}`, lr {tc.get('lr')}"
+                     + (f" ({tc['lr_decay']} decay to 0)" if tc.get("lr_decay", "constant") != "constant" else "")
+                     + f", batch {tc.get('batch_size')}, "
                      f"seed {tc.get('seed')}, precision {training.get('precision', 'fp32')}")
     lines += [
         "",

@@ -23,6 +23,11 @@ PRECISIONS = ("auto", "fp32", "bf16")
 # share of it (TrainConfig.end_share), the step the first reverse step, the posterior mode and goal
 # probabilities read.
 T_SAMPLINGS = ("uniform", "late", "late-end")
+# Learning rate over a stage's steps: "constant", or "cosine" from --lr down to 0 at the last
+# step. A constant rate leaves the weights bouncing around the minimum; annealing it settles
+# them (measured on the oneshot baseline: 1,500 more steps at a lower rate raised its probability
+# goal hits from 0.180 to 0.233, with or without an extra loss: see MODEL_CARD).
+LR_DECAYS = ("constant", "cosine")
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
 
@@ -187,6 +192,7 @@ CHOICES = {
     "loss": ("l2", "l1"),
     "precision": PRECISIONS,
     "t_sampling": T_SAMPLINGS,
+    "lr_decay": LR_DECAYS,
 }
 
 
@@ -203,6 +209,7 @@ class TrainConfig:
     steps: int = 2000  # per stage
     batch_size: int = 8  # global, over all DDP ranks
     lr: float = 1e-4
+    lr_decay: str = "constant"  # "cosine": --lr at step 0 down to 0 at the stage's last step
     betas: tuple[float, float] = (0.9, 0.99)
     ema_decay: float = 0.999
     grad_clip: float = 1.0

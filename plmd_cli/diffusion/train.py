@@ -34,6 +34,7 @@ process on the same global batch.
 from __future__ import annotations
 
 import copy
+import math
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -147,6 +148,14 @@ def draw_batch(ds: LabelMapPairs, model: PlmdModel, cfg: TrainConfig, stage: str
     opt = lambda x: None if x is None else x[sl].to(dev)  # noqa: E731
     return Batch(labels[:, 0].to(dev), labels[:, 1].to(dev), t[sl].to(dev), noise_main[sl].to(dev),
                  opt(noise_guide), opt(z_guide), self_cond)
+
+
+def learning_rate(cfg: TrainConfig, step: int) -> float:
+    """The rate of (0-based) `step` of a stage of cfg.steps steps under cfg.lr_decay. A function
+    of the step alone, so a resumed run continues the same schedule."""
+    if cfg.lr_decay == "cosine":
+        return cfg.lr * 0.5 * (1.0 + math.cos(math.pi * step / cfg.steps))
+    return cfg.lr
 
 
 # ---- losses -----------------------------------------------------------------------------------
@@ -395,6 +404,8 @@ def _train_stage(cfg, dist, ds, val, model, ema_model, stage, summary, resume_st
     losses: list[float] = []
     for step in range(step0, cfg.steps):
         batch = draw_batch(ds, model, cfg, stage, step, dist)
+        for group in opt.param_groups:
+            group["lr"] = learning_rate(cfg, step)
         with torch.autocast(dist.device.type, dtype=amp_dtype or torch.bfloat16, enabled=use_amp):
             loss = stage_loss(model, train_net, stage, batch, cfg)
         opt.zero_grad(set_to_none=True)

@@ -16,7 +16,7 @@ from plmd_cli.data.torch_dataset import LabelMapPairs
 from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.complete import Completer
 from plmd_cli.diffusion.sde import MeanRevertingSDE
-from plmd_cli.diffusion.train import TrainConfig, ml_loss, train
+from plmd_cli.diffusion.train import TrainConfig, learning_rate, ml_loss, train
 from plmd_cli.labelmap import UNKNOWN, labels_to_rgb
 
 torch.set_num_threads(1)
@@ -95,6 +95,32 @@ def test_exact_resume_and_checkpoint_contents(tiny_dataset, tmp_path):
     model, _ = load_checkpoint(straight)
     for k, v in model.guide_net.state_dict().items():
         assert torch.equal(v, a[f"guide.{k}"])
+
+
+def test_cosine_lr_decay_anneals_to_zero_and_resumes_on_the_same_curve(tiny_dataset, tmp_path):
+    cfg = _cfg(tiny_dataset, tmp_path / "x", stage="obstacle", steps=4, lr=1e-3, lr_decay="cosine")
+    assert [learning_rate(cfg, s) for s in range(4)] == pytest.approx([1e-3, 0.8536e-3, 0.5e-3, 0.1464e-3], rel=1e-3)
+    assert learning_rate(_cfg(tiny_dataset, tmp_path / "x", lr=1e-3), 3) == 1e-3  # constant by default
+    with pytest.raises(PlmdError, match="lr-decay"):
+        _cfg(tiny_dataset, tmp_path / "x", lr_decay="step").validate()
+    runs = {}
+    for name, kw in {"straight": {}, "constant": {"lr_decay": "constant"}}.items():
+        train(_cfg(tiny_dataset, tmp_path / name, **{**dict(stage="obstacle", steps=4, lr=1e-3, lr_decay="cosine"), **kw}))
+        runs[name] = load_file(str(tmp_path / name / "model.safetensors"))
+    # An interrupted run (stopped after its step-2 checkpoint) resumed with the same settings.
+    split = dict(stage="obstacle", steps=4, lr=1e-3, lr_decay="cosine", ckpt_every=2)
+
+    def stop_at_two(stage, done, total, status):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(_cfg(tiny_dataset, tmp_path / "split", **split), stop_at_two)
+    train(_cfg(tiny_dataset, tmp_path / "split", **split, resume=True))
+    split = load_file(str(tmp_path / "split" / "model.safetensors"))
+    for k in runs["straight"]:
+        torch.testing.assert_close(split[k], runs["straight"][k], rtol=0, atol=0, msg=k)
+    assert any(not torch.equal(runs["straight"][k], runs["constant"][k]) for k in runs["straight"])
 
 
 def test_semantic_stage_needs_a_trained_obstacle_network(tiny_dataset, tmp_path):

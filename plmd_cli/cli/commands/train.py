@@ -47,6 +47,7 @@ def register(app: typer.Typer) -> None:
         loss_weight: Annotated[str, typer.Option("--loss-weight", help="Per-t loss weights: x0 (default) | uniform (IR-SDE).")] = D["loss_weight"],
         loss: Annotated[str, typer.Option("--loss", help="Distance of the loss: l2 (default, the posterior mean) | l1 (IR-SDE).")] = D["loss"],
         lr: Annotated[float, typer.Option(help="Adam learning rate.")] = D["lr"],
+        lr_decay: Annotated[str, typer.Option("--lr-decay", help="Learning rate over each stage: constant | cosine (from --lr down to 0 at the last of --steps; a run resumed with the same --steps stays on the curve).")] = D["lr_decay"],
         ema_decay: Annotated[float, typer.Option("--ema-decay", help="EMA decay of the saved weights.")] = D["ema_decay"],
         guide_state: Annotated[str, typer.Option("--guide-state", help="How stage 2 gets c_{tau-1}: model | marginal.")] = D["guide_state"],
         supervision: Annotated[str, typer.Option(help="What unknown cells learn to become: target (the map at step F, as the paper) | truth (the scene's true layout, where the dataset has it).")] = D["supervision"],
