@@ -38,8 +38,24 @@ OMP_NUM_THREADS=2 plmd train "${FINETUNE[@]}" "${FT_FROM[@]}"
 OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/oneshot-deep \
     --steps "$(( OBSTACLE_STEPS + SEMANTIC_STEPS ))" $(resume runs/ckpt/oneshot-deep)
 
+# 3b. Anneal both models (2026-12-22): a short run at a learning rate cosine-decayed from 2e-4 to 0,
+#     EMA 0.995 (so that the saved weights are the settled ones, not an average reaching back to the
+#     start), on houses 0-179: PLMD's obstacle network on its own (one thread, beside the oneshot),
+#     then its semantic network on the annealed obstacle network (two threads). All runs before
+#     used a constant 5e-4. ~1.1 s per step on one EPYC thread, 0.5 s on two (semantic stage).
+ANNEAL=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --lr 2e-4 --lr-decay cosine --ema-decay 0.995
+        --ckpt-every 250 --val-every 500)   # later flags win: --lr and --ckpt-every override SHARED's
+from() { [ -f "$1/config.json" ] && echo --resume || echo --init-from "$2"; }
+OMP_NUM_THREADS=1 plmd train "${ANNEAL[@]}" --t-sampling late-end --end-share 0.75 --default-steps 25 \
+    --stage obstacle --steps 1500 --out runs/ckpt/anneal-obst $(from runs/ckpt/anneal-obst runs/ckpt/plmd-deep-obst75) &
+OMP_NUM_THREADS=1 plmd train "${ANNEAL[@]}" --variant oneshot --steps 1500 \
+    --out runs/ckpt/anneal-oneshot $(from runs/ckpt/anneal-oneshot runs/ckpt/oneshot-deep) &
+wait
+OMP_NUM_THREADS=2 plmd train "${ANNEAL[@]}" --t-sampling late --default-steps 25 --stage semantic --steps 1200 \
+    --out runs/ckpt/anneal-sem $(from runs/ckpt/anneal-sem runs/ckpt/anneal-obst)
+
 # 4. Ship the EMA weights and config (the optimizer state stays in runs/; loading does not need it).
-for pair in plmd-deep-obst75:plmd-deep-h420 oneshot-deep:oneshot-deep-h420; do
+for pair in anneal-sem:plmd-deep-h420 anneal-oneshot:oneshot-deep-h420; do
   mkdir -p "checkpoints/${pair#*:}"
   cp "runs/ckpt/${pair%%:*}"/{config.json,model.safetensors} "checkpoints/${pair#*:}/"
 done

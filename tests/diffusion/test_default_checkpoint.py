@@ -47,8 +47,8 @@ def test_observed_cells_are_kept(completions):
 def test_unknown_cells_get_free_space_and_obstacles(completions):
     _, inputs, _, preds, _ = completions
     unknown = np.concatenate([(p[i == UNKNOWN]) for i, p in zip(inputs, preds)])
-    assert (unknown == FREE).mean() > 0.2  # measured 0.48 (0.40 before the obstacle fine-tune)
-    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.15 (0.16 in the true layouts)
+    assert (unknown == FREE).mean() > 0.2  # measured 0.56 (0.40 before the obstacle fine-tune, 0.48 before the anneal)
+    assert (_structure(unknown) == OBSTACLE).mean() > 0.04  # measured 0.16 (0.16 in the true layouts)
     assert (unknown >= CATEGORY_BASE).mean() > 0.01  # measured 0.05: it draws objects, not only walls
 
 
@@ -58,8 +58,9 @@ def _structure_accuracy(preds, truths, regions):
 
 def test_completion_beats_leaving_the_unknown_unknown_and_filling_it_as_free(completions):
     """Cell accuracy of unknown / free / obstacle on every unknown cell, against the true layout
-    (outside the house is unknown there). Measured: one sample 0.59, the posterior mode 0.68 (0.50 / 0.61 before the
-    obstacle fine-tune of 2026-12-22, 0.56 / 0.63 after its first 3,500 steps);
+    (outside the house is unknown there). Measured: one sample 0.64, the posterior mode 0.70 (0.50 / 0.61 before the
+    obstacle fine-tune of 2026-12-22, 0.56 / 0.63 after its first 3,500 steps, 0.59 / 0.68 after
+    9,000, before the anneal);
     leaving the cells unknown 0.37, filling them as free 0.47."""
     _, inputs, truths, preds, modes = completions
     regions = [i == UNKNOWN for i in inputs]
