@@ -42,7 +42,8 @@ OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/on
 #     EMA 0.995 (so that the saved weights are the settled ones, not an average reaching back to the
 #     start), on houses 0-179: PLMD's obstacle network on its own (one thread, beside the oneshot),
 #     then its semantic network on the annealed obstacle network (two threads). All runs before
-#     used a constant 5e-4. ~1.1 s per step on one EPYC thread, 0.5 s on two (semantic stage).
+#     used a constant 5e-4. ~1.1 s per step on one EPYC thread beside the other run; the semantic
+#     stage 1.0 s on two threads.
 ANNEAL=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --lr 2e-4 --lr-decay cosine --ema-decay 0.995
         --ckpt-every 250 --val-every 500)   # later flags win: --lr and --ckpt-every override SHARED's
 from() { [ -f "$1/config.json" ] && echo --resume || echo --init-from "$2"; }
