@@ -116,13 +116,14 @@ def model_card(model: PlmdModel, training: dict) -> str:
         "## Training",
         "",
     ]
-    for stage, info in training.get("stages", {}).items():
+    trained = {k: v for k, v in training.get("stages", {}).items() if not v.get("inherited")}
+    for stage, info in trained.items():
         last = info.get("history", [{}])[-1] if info.get("history") else {}
         lines.append(f"- {stage}: {info.get('steps_done', 0)} steps, done = {info.get('done')}, "
                      f"final loss {info.get('final_loss')}, last validation {last or 'none'}")
     src = training.get("init_from")
     for stage, steps in (src or {}).get("steps", {}).items():
-        if stage not in training.get("stages", {}):
+        if stage not in trained:
             lines.append(f"- {stage}: inherited from {src['checkpoint']} ({steps} steps), not trained in this run")
     if not training.get("stages") and not src:
         lines.append("- untrained")
@@ -144,6 +145,8 @@ def training_budget(cfg: dict) -> tuple[dict[str, int], float]:
     src = training.get("init_from", {})
     steps, seconds = dict(src.get("steps", {})), float(src.get("seconds") or 0.0)
     for stage, info in training.get("stages", {}).items():
+        if info.get("inherited"):  # a record kept from the source: its steps are in src's already
+            continue
         steps[stage] = steps.get(stage, 0) + int(info.get("steps_done", 0))
         seconds += float(info.get("seconds") or 0.0)
     return steps, seconds

@@ -99,7 +99,10 @@ def init_from(src: Path, model, ema_model, summary, stages) -> dict:
     for m in (model, ema_model):
         load_model_state(m, state, src / "model.safetensors")
     old = ck.get("training", {}).get("stages", {})
-    summary["stages"] = {"obstacle": old["obstacle"]} if "obstacle" in old and "obstacle" not in stages else {}
+    # The kept record is marked, so that training_budget does not count src's steps twice (they
+    # are in init_from's counts already).
+    keep = "obstacle" in old and "obstacle" not in stages
+    summary["stages"] = {"obstacle": {**old["obstacle"], "inherited": True}} if keep else {}
     # Everything behind src's networks, its own init_from included, so that a fine-tune of a
     # fine-tune still knows its semantic network is trained and what the whole budget was.
     steps, seconds = training_budget(ck)

@@ -32,7 +32,7 @@ from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, BenchNeed, E
 
 KINDS = ("train", "evaluate", "benchmark", "navigate")
 # Recipe settings copied from the default checkpoint's train_config (each a `plmd train` option).
-RECIPE = ("arch", "resolution", "batch_size", "lr", "ema_decay", "supervision", "loss", "loss_weight", "prediction",
+RECIPE = ("arch", "resolution", "batch_size", "lr", "lr_decay", "ema_decay", "supervision", "loss", "loss_weight", "prediction",
           "schedule", "head", "ce_weight", "t_sampling", "guide_state", "precision", "seed", "default_steps")
 BENCHMARKS = {"complete": "benchmarks/complete.py", "navigate": "benchmarks/navigate.py"}
 

@@ -75,6 +75,8 @@ def test_init_from_starts_exactly_where_the_source_was_and_keeps_training(tiny_d
     b, cfg = load_checkpoint(dst)
     assert cfg["model"]["self_condition"] and b.main_net.unet.inp.in_channels == a.main_net.unet.inp.in_channels + 16
     assert cfg["training"]["init_from"]["steps"] == {"obstacle": 3, "semantic": 3}
+    # The kept obstacle record is the source's: its 3 steps count once.
+    assert training_budget(cfg)[0] == {"obstacle": 3, "semantic": 4}
     g = torch.Generator().manual_seed(1)
     xt, mu, guide = (torch.rand(2, 3, 16, 16, generator=g) for _ in range(3))
     probs = torch.rand(2, 16, 16, 16, generator=g).softmax(1)
