@@ -12,6 +12,7 @@ plmd collect --scenes 360 --seed 60 --out runs/data-s360 --augment 2 --val-fract
 DATA=runs/data-h60,runs/data-s360
 
 resume() { [ -f "$1/config.json" ] && echo --resume || true; }  # continue a folder's run, or start it
+from() { [ -f "$1/config.json" ] && echo --resume || echo --init-from "$2"; }  # continue, or fine-tune $2
 
 # 2. PLMD: the obstacle network, then the SPADE-conditioned semantic network. (The shipped obstacle
 #    network saw its first 6,500 steps on runs/data-h60 alone, while runs/data-s360 was still being
@@ -29,10 +30,9 @@ OMP_NUM_THREADS=1 plmd train "${PLMD[@]}" --stage semantic --steps "$SEMANTIC_ST
 plmd collect --scenes 120 --seed 60 --out runs/data-s120 --augment 2 --val-fraction 0 --workers 2
 FINETUNE_STEPS=${FINETUNE_STEPS:-9000}   # fp32, 2 threads, a 2-core AMD EPYC: ~0.6 s per step, 90 min
 # "${SHARED[@]:2}": the shared flags without their --data. Rerunning resumes; the same steps give the same bits.
-[ -f runs/ckpt/plmd-deep-obst75/config.json ] && FT_FROM=(--resume) || FT_FROM=(--init-from runs/ckpt/plmd-deep)
 FINETUNE=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --t-sampling late-end --end-share 0.75
           --default-steps 25 --stage obstacle --steps "$FINETUNE_STEPS" --out runs/ckpt/plmd-deep-obst75)
-OMP_NUM_THREADS=2 plmd train "${FINETUNE[@]}" "${FT_FROM[@]}"
+OMP_NUM_THREADS=2 plmd train "${FINETUNE[@]}" $(from runs/ckpt/plmd-deep-obst75 runs/ckpt/plmd-deep)
 
 # 3. The learned baseline: same data, same net, the same number of updates as both PLMD stages together.
 OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/oneshot-deep \
@@ -46,7 +46,6 @@ OMP_NUM_THREADS=1 plmd train --variant oneshot "${SHARED[@]}" --out runs/ckpt/on
 #     stage 1.0 s on two threads.
 ANNEAL=(--data runs/data-h60,runs/data-s120 "${SHARED[@]:2}" --lr 2e-4 --lr-decay cosine --ema-decay 0.995
         --ckpt-every 250 --val-every 500)   # later flags win: --lr and --ckpt-every override SHARED's
-from() { [ -f "$1/config.json" ] && echo --resume || echo --init-from "$2"; }
 OMP_NUM_THREADS=1 plmd train "${ANNEAL[@]}" --t-sampling late-end --end-share 0.75 --default-steps 25 \
     --stage obstacle --steps 1500 --out runs/ckpt/anneal-obst $(from runs/ckpt/anneal-obst runs/ckpt/plmd-deep-obst75) &
 OMP_NUM_THREADS=1 plmd train "${ANNEAL[@]}" --variant oneshot --steps 1500 \

@@ -116,14 +116,13 @@ def model_card(model: PlmdModel, training: dict) -> str:
         "## Training",
         "",
     ]
-    trained = {k: v for k, v in training.get("stages", {}).items() if not v.get("inherited")}
-    for stage, info in trained.items():
+    for stage, info in training.get("stages", {}).items():
         last = info.get("history", [{}])[-1] if info.get("history") else {}
         lines.append(f"- {stage}: {info.get('steps_done', 0)} steps, done = {info.get('done')}, "
                      f"final loss {info.get('final_loss')}, last validation {last or 'none'}")
     src = training.get("init_from")
     for stage, steps in (src or {}).get("steps", {}).items():
-        if stage not in trained:
+        if stage not in training.get("stages", {}):
             lines.append(f"- {stage}: inherited from {src['checkpoint']} ({steps} steps), not trained in this run")
     if not training.get("stages") and not src:
         lines.append("- untrained")
@@ -145,22 +144,25 @@ def training_budget(cfg: dict) -> tuple[dict[str, int], float]:
     src = training.get("init_from", {})
     steps, seconds = dict(src.get("steps", {})), float(src.get("seconds") or 0.0)
     for stage, info in training.get("stages", {}).items():
-        if info.get("inherited"):  # a record kept from the source: its steps are in src's already
-            continue
         steps[stage] = steps.get(stage, 0) + int(info.get("steps_done", 0))
         seconds += float(info.get("seconds") or 0.0)
     return steps, seconds
 
 
-def semantic_trained(cfg: dict) -> bool:
-    """Whether the checkpoint's semantic network finished training: in this run, or, for a run that
-    started from another checkpoint's weights (--init-from) and did not train it, in that one (an
-    obstacle-only fine-tune keeps the source's semantic network)."""
-    training = cfg.get("training", {})
-    own = training.get("stages", {}).get("semantic")
+def stage_trained(training: dict, stage: str) -> bool:
+    """Whether a network ("obstacle" / "semantic") finished training, given a checkpoint's
+    `training` record: in this run, or, for a run that started from another checkpoint's weights
+    (--init-from) and did not train it, in that one (a fine-tune of one network keeps the source's
+    other network, which counts as trained through init_from's steps)."""
+    own = training.get("stages", {}).get(stage)
     if own is not None:
         return bool(own.get("done"))
-    return training.get("init_from", {}).get("steps", {}).get("semantic", 0) > 0
+    return training.get("init_from", {}).get("steps", {}).get(stage, 0) > 0
+
+
+def semantic_trained(cfg: dict) -> bool:
+    """stage_trained of a checkpoint's semantic network (cfg: its config.json)."""
+    return stage_trained(cfg.get("training", {}), "semantic")
 
 
 def read_checkpoint_config(path: str | os.PathLike) -> dict:

@@ -47,6 +47,9 @@ def restore(out: Path, cfg: TrainConfig, model, ema_model, summary, stages, requ
             load_model_state(m, state, out / "model.safetensors", nets=("guide",))
         if "obstacle" in old:
             summary["stages"]["obstacle"] = old["obstacle"]
+        src = ck.get("training", {}).get("init_from")
+        if src:  # what lies behind that obstacle network (src's seconds include its semantic stage's)
+            summary["init_from"] = {**src, "steps": {"obstacle": src.get("steps", {}).get("obstacle", 0)}}
         return summary, {}
     load_model_state(model, state, out / "model.safetensors")
     load_model_state(ema_model, state, out / "model.safetensors")
@@ -77,10 +80,10 @@ def init_from(src: Path, model, ema_model, summary, stages) -> dict:
 
     Only settings that leave the learned weights meaningful may differ: self-conditioning, whose
     extra input channels start at zero (so the start computes exactly what `src` did), and the
-    default number of sampling steps. Stages this run trains count from 0. An obstacle network
-    it does not train keeps `src`'s record (the semantic stage needs a trained one); a semantic
-    network never does, so that `--stage semantic --resume` after an obstacle-only run trains it
-    on the new G_phi instead of counting `src`'s steps as done."""
+    default number of sampling steps. Stages this run trains count from 0; a network it does not
+    train is `src`'s, trained if src's was (checkpoint.stage_trained reads init_from's steps).
+    A semantic network that src trained is never "done" here, so that `--stage semantic --resume`
+    after an obstacle-only run trains it on the new G_phi instead of counting `src`'s steps."""
     ck = read_checkpoint_config(src)
     check_palette(ck, src, model.palette)
     theirs, mine = {**LEGACY_MODEL_FIELDS, **ck["model"]}, model.cfg.to_dict()
@@ -98,11 +101,7 @@ def init_from(src: Path, model, ema_model, summary, stages) -> dict:
             state[name] = torch.cat([w, w.new_zeros(w.shape[0], v.shape[1] - w.shape[1], *w.shape[2:])], dim=1)
     for m in (model, ema_model):
         load_model_state(m, state, src / "model.safetensors")
-    old = ck.get("training", {}).get("stages", {})
-    # The kept record is marked, so that training_budget does not count src's steps twice (they
-    # are in init_from's counts already).
-    keep = "obstacle" in old and "obstacle" not in stages
-    summary["stages"] = {"obstacle": {**old["obstacle"], "inherited": True}} if keep else {}
+    summary["stages"] = {}  # a network this run does not train is src's: init_from counts its steps
     # Everything behind src's networks, its own init_from included, so that a fine-tune of a
     # fine-tune still knows its semantic network is trained and what the whole budget was.
     steps, seconds = training_budget(ck)

@@ -47,7 +47,7 @@ import torch
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_save_png
 from plmd_cli.data.torch_dataset import LabelMapPairs
-from plmd_cli.diffusion.checkpoint import save_checkpoint
+from plmd_cli.diffusion.checkpoint import save_checkpoint, stage_trained
 from plmd_cli.diffusion.device import autocast_dtype, precision_name, resolve_device
 from plmd_cli.diffusion.config import STAGES, TrainConfig
 from plmd_cli.diffusion.model import PlmdModel
@@ -345,7 +345,7 @@ def train(cfg: TrainConfig, on_progress: Callable[[str, int, int, dict], None] |
         if summary["stages"].get(stage, {}).get("done"):
             continue
         if stage == "semantic" and model.has_guide:
-            if not summary["stages"].get("obstacle", {}).get("done"):
+            if not stage_trained(summary, "obstacle"):
                 raise PlmdError(f"{out} has no trained obstacle network; run `plmd train --stage obstacle` first (same --out).")
             # The frozen G_phi is the EMA obstacle network, the one sampling uses.
             model.guide_net.load_state_dict(ema_model.guide_net.state_dict())
