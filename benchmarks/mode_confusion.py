@@ -24,6 +24,10 @@ obstacle guide that has committed to a structure.
 Measured on 2026-12-15 (val split of runs/data-h60): the model card's fine-tuning and end-share
 sections; every figure measured before 2026-12-21 used one noise for all pairs (`--noise shared`).
 `--belief-steps`, 2026-12-22: the README's Map quality (later steps find fewer goals).
+`--obstacle-thresholds 0.5,0.3,0.2` also scores evaluate's obstacle IoU of the map "obstacle
+where the belief's obstacle-or-object mass >= θ" beside the mode's (argmax): the IoU-optimal
+decision on a rare class sits below 0.5, so this says how much of the IoU gap is the decision
+rule rather than the model (2026-12-22: the README's Map quality).
 """
 
 from __future__ import annotations
@@ -54,6 +58,8 @@ def main() -> None:
     ap.add_argument("--belief-steps", default="0", help="comma list of chain steps (0: the first) whose beliefs to score; "
                     "a diffusion model's entries are then named CKPT@K")
     ap.add_argument("--step-mean", action="store_true", help="also score the mean of those steps' beliefs (CKPT@mean)")
+    ap.add_argument("--obstacle-thresholds", default="", help="comma list of θ: also score the obstacle IoU of the map "
+                    "'obstacle where P(obstacle or object) >= θ' (the mode's argmax is evaluate's)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -69,6 +75,7 @@ def main() -> None:
     pairs = ds.split(args.split)[: args.limit]
     cfg = EvaluateConfig(data=args.data, noise=args.noise)
     temperatures = [float(t) for t in args.temperatures.split(",")]
+    thresholds = [float(t) for t in args.obstacle_thresholds.split(",") if t]
     out = {"data": args.data, "split": args.split, "pairs": len(pairs), "rows": GROUPS[1:], "columns": GROUPS, "models": {}}
     drawn: dict[int, list] = {}  # goal trial number -> [input, truth, goal name, (probability, hit) per model]
     checkpoints = args.checkpoints.split(",")
@@ -82,7 +89,7 @@ def main() -> None:
     names = [name for ck, comp in zip(checkpoints, completers) for name in entries(ck, comp)]
     if args.mix:
         names.append("mix")
-    tallies = {ck: Tally(temperatures) for ck in names}
+    tallies = {ck: Tally(temperatures, thresholds) for ck in names}
     # Draw 0 is evaluate's (every map is map 0 of its call there); further draws only re-noise x_T
     # (the offset as first measured, with --noise shared --seed 0).
     def seeds(chunk, k):
@@ -107,6 +114,7 @@ def main() -> None:
         for ck, belief in zip(names, beliefs):
             tallies[ck].counts += np.bincount(4 * group(truth[region]) + group(belief.argmax(1)[region]),
                                               minlength=16).reshape(4, 4)
+            tallies[ck].add_obstacle_ious(belief, truth, region)
         for b, pair in enumerate(chunk):
             trials = goal_trials(inp[b], truth[b], ds.palette, cfg.goals)
             mpp = ds.metres_per_pixel(pair)[0]
@@ -132,12 +140,29 @@ class Tally:
     """One model's counts over the split: true group x mode's group, and per goal trial the goal
     probability on the goal's unseen cells, elsewhere, its peak, and the pick's hit per temperature."""
 
-    def __init__(self, temperatures: list[float]):
+    def __init__(self, temperatures: list[float], thresholds: list[float] = ()):
         self.counts = np.zeros((4, 4), np.int64)
+        self.ious: dict[str, list[float]] = {"mode": []} if thresholds else {}
+        self.ious.update({f"{t:g}": [] for t in thresholds})
         self.on_goal: list[float] = []
         self.elsewhere: list[float] = []
         self.peak: list[float] = []
         self.hits: dict[float, list[bool]] = {t: [] for t in temperatures}
+
+    def add_obstacle_ious(self, beliefs, truth, region) -> None:
+        """Per pair, evaluate's obstacle IoU (objects count as obstacles) of the mode and of each
+        threshold on the belief's obstacle-or-object mass."""
+        from plmd_cli.labelmap import OBSTACLE
+        from plmd_cli.report.metrics import iou, obstacle_cells, obstacle_iou
+
+        if not self.ious:
+            return
+        for belief, ref, reg in zip(beliefs, truth, region):
+            self.ious["mode"].append(obstacle_iou(belief.argmax(0), ref, reg))
+            mass = belief[OBSTACLE:].sum(0)  # OBSTACLE, then the categories: every label that blocks
+            for t in self.ious:
+                if t != "mode":
+                    self.ious[t].append(iou(mass >= float(t), obstacle_cells(ref), reg))
 
     def add_pair(self, belief, inp, truth, unseen, trials, mpp, palette, cfg) -> None:
         from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN
@@ -164,7 +189,9 @@ class Tally:
                 "goal_lift": round(float(on_goal.mean() / elsewhere.mean()), 2),
                 "goal_lift_median": round(float(np.median(on_goal / np.maximum(elsewhere, 1e-9))), 2),
                 "goal_peak_probability": round(float(np.mean(self.peak)), 3),
-                "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in self.hits.items()}}
+                "goal_hit_by_temperature": {str(t): round(float(np.mean(v)), 3) for t, v in self.hits.items()},
+                **({"obstacle_iou_by_threshold": {t: round(float(np.nanmean(v)), 3) for t, v in self.ious.items()}}
+                   if self.ious else {})}
 
 
 def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 2):
