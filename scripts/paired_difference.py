@@ -4,7 +4,8 @@ the pairs both scored, with a 95 % bootstrap interval that resamples houses; pri
     .venv/bin/python scripts/paired_difference.py runs/eval-end50 plmd_mode runs/eval-end50 free --metric psnr
 
 Why houses: the val pairs of one house share its layout, so they are not independent; resampling
-pairs would make the interval too narrow. Reads each run's pairs.jsonl (or the records of its
+pairs would make the interval too narrow. A per-goal metric (goal_hits, goal_hits_prob) is paired
+per goal trial: its mean difference is the difference of the two hit rates. Reads each run's pairs.jsonl (or the records of its
 evaluation.json, as committed under results/).
 """
 
@@ -32,17 +33,21 @@ def main() -> None:
     ap.add_argument("variant_a")
     ap.add_argument("run_b")
     ap.add_argument("variant_b")
-    ap.add_argument("--metric", default="psnr", help="a per-pair metric of evaluate's records (psnr, accuracy, ...)")
+    ap.add_argument("--metric", default="psnr", help="a per-pair metric of evaluate's records (psnr, accuracy, goal_hits_prob, ...)")
     ap.add_argument("--resamples", type=int, default=4000)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
 
     a, b = records(args.run_a), records(args.run_b)
     by_house: dict[str, list[float]] = {}
+    per_trial = False
     for pair in sorted(set(a) & set(b)):
         x = a[pair]["variants"].get(args.variant_a, {}).get(args.metric)
         y = b[pair]["variants"].get(args.variant_b, {}).get(args.metric)
-        if x is not None and y is not None:
+        if isinstance(x, dict) and isinstance(y, dict):  # goal_hits(_prob): one paired difference per goal trial
+            per_trial = True
+            by_house.setdefault(str(a[pair].get("scene")), []).extend(float(x[k]) - float(y[k]) for k in x if k in y)
+        elif x is not None and y is not None:
             by_house.setdefault(str(a[pair].get("scene")), []).append(x - y)
     if not by_house:
         raise SystemExit(f"no pair has {args.metric} for both {args.variant_a} and {args.variant_b}.")
@@ -53,7 +58,7 @@ def main() -> None:
              for _ in range(args.resamples)]
     lo, hi = np.percentile(means, [2.5, 97.5])
     print(json.dumps({"a": f"{args.run_a}:{args.variant_a}", "b": f"{args.run_b}:{args.variant_b}", "metric": args.metric,
-                      "pairs": int(diff.size), "houses": len(houses), "mean_difference": round(float(diff.mean()), 4),
+                      "pairs": int(diff.size), "unit": "goal trials" if per_trial else "pairs", "houses": len(houses), "mean_difference": round(float(diff.mean()), 4),
                       "interval_95": [round(float(lo), 4), round(float(hi), 4)],
                       "a_better_pairs": int((diff > 0).sum()), "a_worse_pairs": int((diff < 0).sum())}))
 
