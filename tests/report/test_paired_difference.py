@@ -32,3 +32,18 @@ def test_a_constant_gain_has_a_zero_width_interval_and_house_noise_widens_it(tmp
     got = _diff(tmp_path / "noisy", "model", tmp_path / "noisy", "free")
     lo, hi = got["interval_95"]
     assert got["mean_difference"] == 1.0 and lo < 0.5 and hi > 1.5
+
+
+def test_goal_hits_are_paired_per_trial_over_the_goals_both_runs_scored(tmp_path):
+    folder = tmp_path / "goals"
+    folder.mkdir()
+    rows = [  # pair 1: two trials, the model hits one more; pair 2: the free row lacks "tv", so one trial
+        {"id": "p1", "scene": "h0", "variants": {"model": {"goal_hits_prob": {"bed": True, "tv": True}},
+                                                  "free": {"goal_hits_prob": {"bed": True, "tv": False}}}},
+        {"id": "p2", "scene": "h1", "variants": {"model": {"goal_hits_prob": {"bed": False, "tv": True}},
+                                                  "free": {"goal_hits_prob": {"bed": False}}}},
+    ]
+    (folder / "pairs.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    got = _diff(folder, "model", folder, "free", "--metric", "goal_hits_prob")
+    assert got["unit"] == "goal trials" and got["pairs"] == 3
+    assert abs(got["mean_difference"] - 1 / 3) < 1e-4 and got["a_better_pairs"] == 1 and got["a_worse_pairs"] == 0
