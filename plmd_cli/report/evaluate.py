@@ -101,6 +101,9 @@ class EvaluateConfig:
     metres_per_pixel: float | None = None  # None: from dataset.json, else 0.05
     boundary_tolerance: int = BOUNDARY_TOLERANCE
     retrieval_pool: int = 1000  # at most this many distinct TRAIN targets (seeded subsample)
+    # Where the nn baselines retrieve from: this dataset's TRAIN pairs (None: cfg.data's own), so
+    # that a folder of new houses, which has no training pairs of its own, can be scored beside them.
+    retrieval_data: str | None = None
     retrieval_k: int = 5
     min_cluster_size: int = 10
     examples: int = 4  # pairs drawn in grid.png
@@ -379,6 +382,18 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
     return record
 
 
+def _retrieval_index(ds: Dataset, cfg: EvaluateConfig) -> RetrievalIndex:
+    bank = open_dataset(cfg.retrieval_data) if cfg.retrieval_data else ds
+    if bank.root.resolve() == ds.root.resolve() and cfg.split == "train":
+        raise PlmdError(f"the nearest-neighbour baselines retrieve from {ds.root}'s train pairs, which are the pairs "
+                        "being scored (each would find its own target); pass --retrieval-data with another dataset "
+                        "or drop nn_top1/nn_top5_oracle from --variants.")
+    if (bank.palette.name, bank.resolution) != (ds.palette.name, ds.resolution):
+        raise PlmdError(f"--retrieval-data {bank.root} holds {bank.resolution} px '{bank.palette.name}' maps, "
+                        f"{ds.root} {ds.resolution} px '{ds.palette.name}' maps; retrieval needs the same kind.")
+    return RetrievalIndex.from_dataset(bank, cfg.retrieval_pool, cfg.seed)
+
+
 def evaluate(
     cfg: EvaluateConfig,
     out_dir: str | Path,
@@ -418,7 +433,7 @@ def evaluate(
         raise PlmdError(f"--oneshot {cfg.oneshot} is a '{completers['oneshot'].variant}' checkpoint; "
                         "train the baseline with plmd train --variant oneshot.")
     needs_nn = any(v.startswith("nn_") for v in variants)
-    index = RetrievalIndex.from_dataset(ds, cfg.retrieval_pool, cfg.seed) if needs_nn else None
+    index = _retrieval_index(ds, cfg) if needs_nn else None
     config_doc = {"config": asdict(cfg), "variants": list(variants),
                   "checkpoint_files": {v: c.config.get("files") for v, c in completers.items()},
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}

@@ -279,3 +279,20 @@ def test_posterior_mode_needs_a_categorical_head(toy, tiny_checkpoint, tmp_path,
                      "--steps", "2", "--limit", "1")  # default variants: the mode is left out, not an error
     assert code == 0
     assert "plmd_mode" not in json.loads((tmp_path / "b" / "evaluation.json").read_text())["aggregate"]
+
+
+def test_nn_baselines_retrieve_from_another_dataset_and_never_from_the_pairs_scored(toy, tmp_path, cli):
+    fresh = write_toy_dataset(tmp_path / "fresh", scenes_train=0, scenes_val=2, seed=5)  # new houses only
+    code, _, err = cli("evaluate", "--data", fresh, "--out", tmp_path / "r0")
+    assert code == 1 and "no train pairs" in err
+    code, stdout, _ = cli("evaluate", "--data", fresh, "--retrieval-data", toy, "--out", tmp_path / "r1", "--json")
+    assert code == 0
+    doc = json.loads((tmp_path / "r1" / "evaluation.json").read_text())
+    bank = {r["target"] for r in open_dataset(toy).split("train")}
+    assert doc["records"] and all(r["nn_top1"] in bank for r in doc["records"])
+    # Scoring TRAIN pairs against a bank of those same pairs would let each find its own target.
+    code, _, err = cli("evaluate", "--data", toy, "--split", "train", "--out", tmp_path / "r2")
+    assert code == 1 and "its own target" in err
+    other_size = write_toy_dataset(tmp_path / "other-size", scenes_train=1, scenes_val=1, res=48)
+    code, _, err = cli("evaluate", "--data", fresh, "--retrieval-data", other_size, "--out", tmp_path / "r3")
+    assert code == 1 and "same kind" in err

@@ -45,6 +45,9 @@ def register(app: typer.Typer) -> None:
             Optional[float], typer.Option("--metres-per-pixel", help="Map scale for the 1 m goal hit (default: from dataset.json).")
         ] = None,
         retrieval_pool: Annotated[int, typer.Option("--retrieval-pool", min=1, help="Max TRAIN targets searched by nn baselines.")] = 1000,
+        retrieval_data: Annotated[
+            Optional[Path], typer.Option("--retrieval-data", help="Dataset whose TRAIN pairs the nn baselines retrieve from (default: --data's own), e.g. to score a folder of new houses.")
+        ] = None,
         reference: Annotated[str, typer.Option("--reference", help="Score against 'truth' (the scene's true layout, when recorded) or 'target' (the explored map at step F, the paper's ground truth).")] = "truth",
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
         precision: Annotated[str, typer.Option(help="Sampling precision: auto (bf16 where available) | fp32.")] = "auto",
@@ -60,6 +63,8 @@ def register(app: typer.Typer) -> None:
         for name, path in (("--checkpoint", checkpoint), ("--oneshot", oneshot)):
             if path is not None and not path.exists():
                 raise PlmdError(f"{name} {path} does not exist; train one with plmd train.")
+        if retrieval_data is not None and not retrieval_data.exists():
+            raise PlmdError(f"--retrieval-data {retrieval_data} does not exist; collect one with plmd collect.")
         cfg = EvaluateConfig(
             data=str(data),
             checkpoint=str(checkpoint) if checkpoint else None,
@@ -75,6 +80,7 @@ def register(app: typer.Typer) -> None:
             noise=noise,
             metres_per_pixel=metres_per_pixel,
             retrieval_pool=retrieval_pool,
+            retrieval_data=str(retrieval_data) if retrieval_data else None,
             reference=reference,
             examples=examples,
         )
