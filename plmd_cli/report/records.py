@@ -108,6 +108,7 @@ class EvalRun:
     sampler: str = "sde"
     reference: str = "truth"
     noise: str = "shared"  # records before evaluate's --noise drew one noise for every pair
+    split: str = "val"  # the tables are of val pairs; another split (e.g. new houses scored as train) ranks after
 
     def settings(self, model: ModelId | None) -> str:
         """How the learned variants were sampled and scored: cells of one table should agree."""
@@ -309,7 +310,7 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
                    cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
                    str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"),
-                   str(cfg.get("noise") or "shared"))
+                   str(cfg.get("noise") or "shared"), str(dataset.get("split", cfg.get("split", "val"))))
 
 
 def _add_hits_by_category(agg: dict, records) -> None:

@@ -204,7 +204,7 @@ class Context:
         """The evaluation that scores `variant` (for plmd: with a checkpoint of `model`).
 
         Baselines come preferably from the run that scores the default model, so that the rows of
-        one table are scored on the same pairs."""
+        one table are scored on the same pairs; val pairs before any other split's."""
         if variant == "plmd" and model is None:
             model = self.default_model
         anchor = None if variant == "plmd" else self.evaluation("plmd", self.default_model)
@@ -216,7 +216,7 @@ class Context:
             m = r.models.get("plmd")
             pinned = m is not None and m.sha256 == self.default_sha and model == self.default_model
             faithful = m is None or r.steps in (None, m.usual_steps)
-            return (r is not anchor, not pinned, not faithful, -r.pairs, r.rel)
+            return (r is not anchor, r.split != "val", not pinned, not faithful, -r.pairs, r.rel)
 
         return min(cands, key=rank)
 

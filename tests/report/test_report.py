@@ -116,6 +116,21 @@ def test_format_1_evaluations_lack_newer_metrics_as_missing_cells_not_planned(ba
                            "--out runs/eval-oneshot"]
 
 
+def test_the_quality_table_takes_val_pairs_over_a_larger_run_on_another_split(bare):
+    # New houses scored as a train split (plmd collect --val-fraction 0) beside the val record: the
+    # table is of held-out val pairs, so the larger run must not replace it.
+    write_evaluations(bare / "runs")
+    doc = json.loads((bare / "runs/eval-plmd/evaluation.json").read_text())
+    doc["dataset"] = {**doc["dataset"], "root": "data/new24", "split": "train", "pairs": 90}
+    doc["config"] = {**doc["config"], "split": "train"}
+    doc["provenance"] = {**doc["provenance"], "scene_set": "new24:train"}
+    doc["aggregate"] = {v: {**a, "psnr": 1.0} for v, a in doc["aggregate"].items()}
+    (bare / "runs/eval-new24").mkdir()
+    (bare / "runs/eval-new24/evaluation.json").write_text(json.dumps(doc))
+    report = build_report("quality", CFG)
+    assert cell(report, "PLMD", "psnr").value == 8.22 and cell(report, "unknown filled as free", "psnr").value == 9.57
+
+
 def test_shards_of_one_run_are_merged_episode_by_episode(bare):
     runs = bare / "runs"
     write_nav(runs, "nav-iin-iin/shard-0-of-2", "iin", "iin", n=6, shard=(0, 2))
