@@ -142,8 +142,9 @@ class Tally:
 
     def __init__(self, temperatures: list[float], thresholds: list[float] = ()):
         self.counts = np.zeros((4, 4), np.int64)
-        self.ious: dict[str, list[float]] = {"mode": []} if thresholds else {}
-        self.ious.update({f"{t:g}": [] for t in thresholds})
+        self.thresholds = list(thresholds)
+        # Per pair: obstacle IoU of the mode (the argmax, evaluate's), then of each threshold.
+        self.ious: dict[str, list[float]] = {"mode": [], **{f"{t:g}": [] for t in thresholds}} if thresholds else {}
         self.on_goal: list[float] = []
         self.elsewhere: list[float] = []
         self.peak: list[float] = []
@@ -155,14 +156,13 @@ class Tally:
         from plmd_cli.labelmap import OBSTACLE
         from plmd_cli.report.metrics import iou, obstacle_cells, obstacle_iou
 
-        if not self.ious:
+        if not self.thresholds:
             return
         for belief, ref, reg in zip(beliefs, truth, region):
             self.ious["mode"].append(obstacle_iou(belief.argmax(0), ref, reg))
             mass = belief[OBSTACLE:].sum(0)  # OBSTACLE, then the categories: every label that blocks
-            for t in self.ious:
-                if t != "mode":
-                    self.ious[t].append(iou(mass >= float(t), obstacle_cells(ref), reg))
+            for t in self.thresholds:
+                self.ious[f"{t:g}"].append(iou(mass >= t, obstacle_cells(ref), reg))
 
     def add_pair(self, belief, inp, truth, unseen, trials, mpp, palette, cfg) -> None:
         from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN

@@ -5,8 +5,8 @@ the pairs both scored, with a 95 % bootstrap interval that resamples houses; pri
 
 Why houses: the val pairs of one house share its layout, so they are not independent; resampling
 pairs would make the interval too narrow. A per-goal metric (goal_hits, goal_hits_prob) is paired
-per goal trial: its mean difference is the difference of the two hit rates. Reads each run's pairs.jsonl (or the records of its
-evaluation.json, as committed under results/).
+per goal trial: its mean difference is the difference of the two hit rates. Reads each run's
+pairs.jsonl (or the records of its evaluation.json, as committed under results/).
 """
 
 from __future__ import annotations

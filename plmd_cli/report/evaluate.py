@@ -383,14 +383,15 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
 
 
 def _retrieval_index(ds: Dataset, cfg: EvaluateConfig) -> RetrievalIndex:
-    bank = open_dataset(cfg.retrieval_data) if cfg.retrieval_data else ds
+    # open_dataset refuses a bank of another palette; the size is checked here.
+    bank = open_dataset(cfg.retrieval_data, palette=ds.palette) if cfg.retrieval_data else ds
     if bank.root.resolve() == ds.root.resolve() and cfg.split == "train":
         raise PlmdError(f"the nearest-neighbour baselines retrieve from {ds.root}'s train pairs, which are the pairs "
                         "being scored (each would find its own target); pass --retrieval-data with another dataset "
                         "or drop nn_top1/nn_top5_oracle from --variants.")
-    if (bank.palette.name, bank.resolution) != (ds.palette.name, ds.resolution):
-        raise PlmdError(f"--retrieval-data {bank.root} holds {bank.resolution} px '{bank.palette.name}' maps, "
-                        f"{ds.root} {ds.resolution} px '{ds.palette.name}' maps; retrieval needs the same kind.")
+    if bank.resolution != ds.resolution:
+        raise PlmdError(f"--retrieval-data {bank.root} holds {bank.resolution} px maps, {ds.root} {ds.resolution} px "
+                        "ones; retrieval needs maps of one size.")
     return RetrievalIndex.from_dataset(bank, cfg.retrieval_pool, cfg.seed)
 
 

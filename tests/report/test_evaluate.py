@@ -295,4 +295,7 @@ def test_nn_baselines_retrieve_from_another_dataset_and_never_from_the_pairs_sco
     assert code == 1 and "its own target" in err
     other_size = write_toy_dataset(tmp_path / "other-size", scenes_train=1, scenes_val=1, res=48)
     code, _, err = cli("evaluate", "--data", fresh, "--retrieval-data", other_size, "--out", tmp_path / "r3")
-    assert code == 1 and "same kind" in err
+    assert code == 1 and "maps of one size" in err
+    other_palette = write_toy_dataset(tmp_path / "other-palette", scenes_train=1, scenes_val=1, palette="semexp")
+    code, _, err = cli("evaluate", "--data", fresh, "--retrieval-data", other_palette, "--out", tmp_path / "r4")
+    assert code == 1 and "uses palette" in err
