@@ -166,27 +166,49 @@ def _num(x, what: str, allow_none: bool = True) -> float | None:
 
 
 def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None, roots: list[Path]) -> ModelId:
-    """The model a record used: from its folder when that still holds the same weights."""
+    """The model a record used: from its folder when that still holds the same weights, else from
+    a folder under a root's checkpoints/ that holds them (a run's folder copied there to ship)."""
     recorded = recorded or {}
     rec_T = recorded.get("T")
     from_record = ModelId(recorded.get("variant"), recorded.get("fusion"), int(rec_T) if isinstance(rec_T, int) else None,
                           sha, path)
-    if path:
-        p = Path(path)
-        for cand in ([p] if p.is_absolute() else [r / p for r in roots]):
-            if not (cand / "config.json").is_file():
-                continue
-            try:
-                ident = checkpoint_identity(cand)
-            except PlmdError:
-                break  # an unreadable folder is as good as a missing one
-            model = ident["model"]
-            folder = ModelId(model.get("variant"), model.get("fusion"), model.get("T"), ident["checkpoint_sha256"], path,
-                             default_steps=model.get("default_steps") or None)
-            if sha and ident["checkpoint_sha256"] and sha != ident["checkpoint_sha256"]:
-                return replace(from_record if from_record.variant else replace(folder, sha256=sha), mark=MARK_CHANGED)
-            return folder if folder.sha256 else replace(folder, sha256=sha)
+    folder = _folder_model(path, roots) if path else None
+    if folder is not None and not (sha and folder.sha256 and sha != folder.sha256):
+        return folder if folder.sha256 else replace(folder, sha256=sha)
+    shipped = _shipped_model(sha, roots) if sha else None
+    if shipped is not None:
+        return shipped
+    if folder is not None:
+        return replace(from_record if from_record.variant else replace(folder, sha256=sha), mark=MARK_CHANGED)
     return replace(from_record, mark=MARK_RECORDED if from_record.variant else "")
+
+
+def _folder_model(path: str, roots: list[Path]) -> ModelId | None:
+    """The model in checkpoint folder `path` (relative paths tried under each root); None if absent
+    or unreadable (an unreadable folder is as good as a missing one)."""
+    p = Path(path)
+    for cand in ([p] if p.is_absolute() else [r / p for r in roots]):
+        if not (cand / "config.json").is_file():
+            continue
+        try:
+            ident = checkpoint_identity(cand)
+        except PlmdError:
+            return None
+        model = ident["model"]
+        return ModelId(model.get("variant"), model.get("fusion"), model.get("T"), ident["checkpoint_sha256"], path,
+                       default_steps=model.get("default_steps") or None)
+    return None
+
+
+def _shipped_model(sha: str, roots: list[Path]) -> ModelId | None:
+    """The folder under a root's checkpoints/ whose weights have this sha256, named as found."""
+    for root in dict.fromkeys(r.resolve() for r in roots):
+        for folder in sorted(p for p in (root / "checkpoints").glob("*") if p.is_dir()):
+            model = _folder_model(str(folder), [])
+            if model is not None and model.sha256 == sha:
+                shown = os.path.relpath(folder)
+                return replace(model, path=folder.as_posix() if shown.startswith("..") else Path(shown).as_posix())
+    return None
 
 
 # ---- navigation ----------------------------------------------------------------------------------

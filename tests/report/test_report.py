@@ -208,6 +208,14 @@ def test_marks_say_where_a_model_came_from(root):
     assert any(n.startswith("\u00a7") for n in steps.tables[0].notes)
 
 
+def test_a_run_folder_gone_but_shipped_under_checkpoints_is_read_from_there(root):
+    # The T = 50 run's folder (runs/ckpt-T50) is gone; its weights were copied to checkpoints/ to ship.
+    write_checkpoint(root / "checkpoints" / "plmd-t50", T=50, sha="f" * 64)
+    write_checkpoint(root / "checkpoints" / "other", sha="9" * 64)
+    c = cell(build_report("steps", CFG), "50", "sr")
+    assert "\u2020" not in c.marks and "\u2021" not in c.marks
+
+
 def test_steps_rows_are_sampled_with_T_steps_so_a_default_steps_model_fills_only_its_steps_row(bare):
     # The default model: trained with T = 100, sampled with 25 steps unless told.
     recipe = {**TRAINING, "train_config": {**TRAINING["train_config"], "default_steps": 25}}
