@@ -79,6 +79,10 @@ OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
 EVALUATION_FORMAT = "plmd-evaluation"
 
 
+# EvaluateConfig fields added after evaluations were recorded: what a folder written without one did.
+LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None}
+
+
 @dataclass(frozen=True)
 class EvaluateConfig:
     data: str
@@ -441,7 +445,11 @@ def evaluate(
     config_path = out_dir / "config.json"
     records_path = out_dir / "pairs.jsonl"
     if config_path.exists():
-        changed = changed_settings(json.loads(config_path.read_text()), config_doc)
+        written = json.loads(config_path.read_text())
+        # A setting added since the folder was written did what its legacy value does: an older,
+        # unfinished run resumes when this one asks for that, and is refused (naming it) otherwise.
+        written["config"] = {**LEGACY_SETTINGS, **written.get("config", {})}
+        changed = changed_settings(written, config_doc)
         if changed:
             raise PlmdError(
                 f"{out_dir} holds an evaluation with a different configuration ({changed}); pass another --out "

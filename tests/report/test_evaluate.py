@@ -1,6 +1,7 @@
 """`plmd evaluate` on tiny hand-built datasets: baselines, retrieval, resume, bad inputs."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -73,10 +74,13 @@ def test_resume_skips_done_pairs_and_rejects_a_changed_config(toy, tmp_path):
     assert "variants: ['free', 'unknown'] there, ['free'] here" in str(refused.value)
     # A folder written before a setting existed names it, so an upgraded user sees why it is refused.
     written = json.loads((tmp_path / "run" / "config.json").read_text())
-    del written["config"]["noise"]
+    del written["config"]["noise"], written["config"]["retrieval_data"]
     (tmp_path / "run" / "config.json").write_text(json.dumps(written))
-    with pytest.raises(PlmdError, match="noise: missing there, 'per-pair' here\\)"):
-        evaluate(cfg, tmp_path / "run")
+    with pytest.raises(PlmdError, match="noise: 'shared' there, 'per-pair' here\\)"):
+        evaluate(cfg, tmp_path / "run")  # a folder from before --noise drew one noise for all pairs
+    # ... and resumes when asked for what it did; a missing retrieval_data is the old behaviour (None).
+    again = evaluate(replace(cfg, noise="shared"), tmp_path / "run")
+    assert again["timing"]["pairs_computed"] == 0 and again["aggregate"] == first["aggregate"]
 
 
 def test_scores_against_the_target_without_truth(tmp_path):
