@@ -31,6 +31,7 @@ from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, check_choice
 from plmd_cli.diffusion.sample import predict_labels, step_beliefs
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
+    OBSTACLE,
     UNKNOWN,
     Palette,
     labels_to_tensor,
@@ -43,6 +44,21 @@ from plmd_cli.labelmap import (
 def map_seed(seed: int, index: int) -> int:
     """The seed of map `index` of one completion call, so that batching changes no map's result."""
     return seed * 1_000_003 + index
+
+
+def decide_mode(small: np.ndarray, label_probs: np.ndarray, obstacle_threshold: float | None = None) -> np.ndarray:
+    """Each unknown cell of (B, R, R) grids from its belief (B, L, R, R) over every label: the most
+    likely label, or with `obstacle_threshold` θ the most likely blocking one (obstacle or a
+    category) where their summed probability is at least θ and the most likely other one (outside,
+    free) elsewhere. Blocking cells are the rarer class, so an IoU-optimal decision sits below 0.5:
+    θ = 0.25 (chosen on training houses) lifts the shipped model's obstacle IoU on the held-out
+    houses from 0.35 to 0.40 (benchmarks/mode_confusion.py --obstacle-thresholds)."""
+    if obstacle_threshold is None:
+        decided = label_probs.argmax(1)
+    else:
+        blocking = label_probs[:, OBSTACLE:].sum(1) >= obstacle_threshold
+        decided = np.where(blocking, OBSTACLE + label_probs[:, OBSTACLE:].argmax(1), label_probs[:, :OBSTACLE].argmax(1))
+    return np.where(small != UNKNOWN, small, decided).astype(np.int16)
 
 @dataclass(frozen=True)
 class Completion:
@@ -122,14 +138,19 @@ class Completer:
     """A loaded PLMD model that completes label maps in memory."""
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
-                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "auto"):
+                 crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "auto",
+                 obstacle_threshold: float | None = None):
         """`precision` "auto" (default) samples under bf16 autocast where the hardware has it:
         3.4x faster than fp32 for the deep net on this project's CPU (benchmarks/complete.py), and
-        the numerics the networks were trained in; "fp32" gives the same bytes on every CPU."""
+        the numerics the networks were trained in; "fp32" gives the same bytes on every CPU.
+        `obstacle_threshold`: the posterior mode's decision rule (decide_mode; None: the argmax)."""
         check_choice("crop", crop, CROPS)
         check_choice("precision", precision, PRECISIONS)
         if not 0 <= crop_margin <= 4:
             raise PlmdError(f"--margin must lie in [0, 4], got {crop_margin}.")
+        if obstacle_threshold is not None and not 0 < obstacle_threshold <= 1:
+            raise PlmdError(f"--obstacle-threshold must lie in (0, 1], got {obstacle_threshold}.")
+        self.obstacle_threshold = obstacle_threshold
         self.crop = crop
         # channels_last lets oneDNN skip layout conversions around every conv: ~25 % faster on CPU.
         self.model = model.eval().to(memory_format=torch.channels_last)
@@ -253,7 +274,7 @@ class Completer:
                                   for a in (probs, label_probs))
         mode = None
         if label_probs is not None:
-            mode = np.where(small != UNKNOWN, small, label_probs.argmax(1)).astype(np.int16)
+            mode = decide_mode(small, label_probs, self.obstacle_threshold)
         return pred, probs, mode
 
     def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int], want_probs: bool = False):

@@ -80,7 +80,7 @@ EVALUATION_FORMAT = "plmd-evaluation"
 
 
 # EvaluateConfig fields added after evaluations were recorded: what a folder written without one did.
-LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None}
+LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None, "obstacle_threshold": None}
 
 
 @dataclass(frozen=True)
@@ -114,9 +114,14 @@ class EvaluateConfig:
     # What a prediction is scored against: "truth" (the scene's real layout, when the pair has
     # one), or "target" (the explored map at step F, the paper's s_gt / c_gt).
     reference: str = "truth"
+    # The learned models' decided maps (plmd_mode, oneshot): obstacle or object where their summed
+    # probability is at least this (diffusion.complete.decide_mode); None: each cell's argmax.
+    obstacle_threshold: float | None = None
 
     def __post_init__(self) -> None:
         check_choice("reference", self.reference, ("truth", "target"))
+        if self.obstacle_threshold is not None and not 0 < self.obstacle_threshold <= 1:
+            raise PlmdError(f"--obstacle-threshold must lie in (0, 1], got {self.obstacle_threshold}.")
         check_choice("sampler", self.sampler, SAMPLERS)
         check_choice("noise", self.noise, NOISES)
 
@@ -322,7 +327,8 @@ def example_grid(rows: list[dict], palette, variants: tuple[str, ...], tile: int
 def _load_completer(checkpoint: str, ds: Dataset, cfg: EvaluateConfig):
     from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
 
-    return Completer.load(checkpoint, device="cpu", palette=ds.palette, precision=cfg.precision)
+    return Completer.load(checkpoint, device="cpu", palette=ds.palette, precision=cfg.precision,
+                          obstacle_threshold=cfg.obstacle_threshold)
 
 
 def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completers: dict,
@@ -371,7 +377,9 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
                 completed[model] = (completion, time.perf_counter() - tv)
             completion, model_seconds = completed[model]
             tv = time.perf_counter() - model_seconds  # each variant's time includes the shared chain run
-            pred, probs = (completion.mode if v == MODE else completion.labels), completion.probabilities
+            # A oneshot model's labels are its argmax; with a threshold its decided map is the mode.
+            decided = v == MODE or (v == "oneshot" and cfg.obstacle_threshold is not None)
+            pred, probs = (completion.mode if decided else completion.labels), completion.probabilities
             pred = np.asarray(pred, dtype=np.int16)
             if pred.shape != inp.shape:
                 raise PlmdError(f"the model returned a {pred.shape} map for a {inp.shape} input ({pair['id']}).")

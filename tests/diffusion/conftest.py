@@ -20,10 +20,10 @@ def tiny_dataset(tmp_path_factory):
                          cfg=SyntheticConfig(resolution=16), seed=7)
 
 
-def make_checkpoint(path, variant: str = "plmd", resolution: int = 16, T: int = 10, seed: int = 0):
+def make_checkpoint(path, variant: str = "plmd", resolution: int = 16, T: int = 10, seed: int = 0, head: str = "image"):
     """An untrained (randomly initialised) tiny checkpoint: enough for shape/IO/anchoring tests."""
     torch.manual_seed(seed)
-    model = PlmdModel(ModelConfig(variant=variant, arch="tiny", resolution=resolution, T=T), load_palette("plmd"))
+    model = PlmdModel(ModelConfig(variant=variant, arch="tiny", resolution=resolution, T=T, head=head), load_palette("plmd"))
     return save_checkpoint(path, model, {"stages": {}})
 
 

@@ -10,10 +10,12 @@ from hypothesis import strategies as st
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.synthetic import SyntheticConfig, synthetic_pair
-from plmd_cli.diffusion.complete import Completer, majority_vote
+from plmd_cli.diffusion.complete import Completer, decide_mode, majority_vote
 from plmd_cli.diffusion.sample import sample_chains
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
+    FREE,
+    OBSTACLE,
     UNKNOWN,
     labels_to_tensor,
     load_palette,
@@ -175,6 +177,38 @@ def test_cli_complete_file_and_folder(tiny_checkpoint, tmp_path, cli):
     assert cap.code == 0, cap.err
     assert sorted(p.name for p in (tmp_path / "preds").iterdir()) == ["m0.png", "m1.png"]
     assert "completed 2 map(s)" in cap.err
+
+
+def test_decide_mode_takes_the_argmax_or_calls_blocking_mass_over_a_threshold():
+    # Labels: outside, free, obstacle, then categories; one map of four cells, the last observed.
+    belief = np.zeros((1, CATEGORY_BASE + 2, 1, 4), np.float32)
+    belief[0, :CATEGORY_BASE + 2, 0, 0] = [0.0, 0.7, 0.3, 0.0, 0.0]  # free wins the argmax
+    belief[0, :CATEGORY_BASE + 2, 0, 1] = [0.0, 0.6, 0.1, 0.0, 0.3]  # blocking 0.4, most of it a category
+    belief[0, :CATEGORY_BASE + 2, 0, 2] = [0.5, 0.4, 0.05, 0.05, 0.0]  # outside wins in both rules
+    belief[0, FREE, 0, 3] = 1.0
+    small = np.array([[[UNKNOWN, UNKNOWN, UNKNOWN, CATEGORY_BASE]]], np.int16)
+    assert decide_mode(small, belief).tolist() == [[[FREE, FREE, UNKNOWN, CATEGORY_BASE]]]
+    assert decide_mode(small, belief, 0.25).tolist() == [[[OBSTACLE, CATEGORY_BASE + 1, UNKNOWN, CATEGORY_BASE]]]
+    assert decide_mode(small, belief, 0.35).tolist() == [[[FREE, CATEGORY_BASE + 1, UNKNOWN, CATEGORY_BASE]]]
+
+
+def test_cli_complete_writes_the_posterior_mode_and_refuses_a_threshold_without_it(tmp_path, cli):
+    ck = make_checkpoint(tmp_path / "cat", head="categorical")
+    _, inp = _partial(4, res=16)
+    src = tmp_path / "in.png"
+    write_label_map(src, inp, PAL)
+    outs = {}
+    for name, extra in (("mode", ["--mode"]), ("high", ["--mode", "--obstacle-threshold", "0.99"])):
+        cap = cli("complete", src, "--out", tmp_path / f"{name}.png", "--checkpoint", ck, "--steps", "2", *extra, "--json")
+        assert cap.code == 0, cap.err
+        outs[name] = read_label_map(tmp_path / f"{name}.png", PAL)
+        np.testing.assert_array_equal(outs[name][inp != UNKNOWN], inp[inp != UNKNOWN])
+    blocking = lambda m: ((m >= OBSTACLE) & (inp == UNKNOWN)).sum()  # noqa: E731
+    # An untrained net spreads its belief over 18 labels, 16 of them blocking: the argmax is mostly
+    # an object, while a 0.99 threshold calls (almost) nothing blocked.
+    assert blocking(outs["high"]) < blocking(outs["mode"])
+    code, _, err = cli("complete", src, "--out", tmp_path / "o.png", "--checkpoint", ck, "--obstacle-threshold", "0.3")
+    assert code == 1 and "add --mode" in err
 
 
 def test_cli_complete_palette_mismatch_and_bad_checkpoint_exit_1(tiny_checkpoint, tmp_path, cli):

@@ -275,6 +275,19 @@ def test_posterior_mode_is_scored_beside_the_sample(toy, tiny_categorical_checkp
     assert (mode[inp != UNKNOWN] == inp[inp != UNKNOWN]).all()
 
 
+def test_an_obstacle_threshold_decides_the_mode_and_keeps_the_sample(toy, tiny_categorical_checkpoint, tmp_path):
+    base = EvaluateConfig(data=str(toy), checkpoint=str(tiny_categorical_checkpoint), variants=("plmd", "plmd_mode"),
+                          steps=3, limit=2, examples=0)
+    argmax = evaluate(base, tmp_path / "argmax")
+    high = evaluate(replace(base, obstacle_threshold=0.99), tmp_path / "high")
+    for a, b in zip(argmax["records"], high["records"]):
+        assert a["variants"]["plmd"]["psnr"] == b["variants"]["plmd"]["psnr"]  # the sample does not change
+    # An untrained net's belief is mostly blocking labels (16 of 18): at 0.99 the mode calls none of them.
+    assert high["aggregate"]["plmd_mode"]["obstacle_iou"] < argmax["aggregate"]["plmd_mode"]["obstacle_iou"]
+    with pytest.raises(PlmdError, match="obstacle-threshold"):
+        EvaluateConfig(data=str(toy), obstacle_threshold=1.5)
+
+
 def test_posterior_mode_needs_a_categorical_head(toy, tiny_checkpoint, tmp_path, cli):
     code, _, err = cli("evaluate", "--data", toy, "--checkpoint", tiny_checkpoint, "--out", tmp_path / "a",
                        "--variants", "plmd_mode")

@@ -34,6 +34,8 @@ def register(app: typer.Typer) -> None:
         margin: Annotated[float, typer.Option(help="Content-crop margin, as a fraction of the observed extent per side.")] = 0.25,
         snap: Annotated[bool, typer.Option("--snap", help="Map off-palette input colours to the nearest palette colour.")] = False,
         layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of .npy/.npz inputs: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
+        mode: Annotated[bool, typer.Option("--mode", help="Write the posterior mode (each cell's most likely label under the first reverse step's belief; categorical and oneshot checkpoints) instead of a sample: the README's best-scoring PLMD map.")] = False,
+        obstacle_threshold: Annotated[Optional[float], typer.Option("--obstacle-threshold", help="With --mode: obstacle or object where their summed probability is at least this (0.25 gives the shipped model's best obstacle IoU on training houses; default: the most likely label).")] = None,
         precision: Annotated[str, typer.Option(help="auto (bf16 where the CPU/GPU has it, fastest) | fp32 (the same bytes on every machine).")] = "auto",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -50,9 +52,14 @@ def register(app: typer.Typer) -> None:
 
         if not src.exists():
             raise PlmdError(f"{src} does not exist; give a label map PNG or a folder of them.")
+        if obstacle_threshold is not None and not mode:
+            raise PlmdError("--obstacle-threshold decides the posterior mode's cells; add --mode.")
         completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin,
-                                   precision=precision)
+                                   precision=precision, obstacle_threshold=obstacle_threshold)
         pal = completer.palette
+        if mode and not (completer.model.cfg.categorical or completer.model.cfg.spec.oneshot):
+            raise PlmdError(f"--mode needs a checkpoint with a categorical head or a oneshot one; {checkpoint} has an "
+                            "image head (draw --samples K for a per-cell vote instead).")
         if not semantic_trained(completer.config):
             console.print(f"[yellow]warning:[/] {checkpoint} has no finished semantic stage; "
                           "its completions come from an untrained or partly trained network.")
@@ -81,7 +88,10 @@ def register(app: typer.Typer) -> None:
         t0 = time.perf_counter()
         with progress("completing", len(maps), disable=len(maps) == 1) as advance:
             # Noise is seeded per map position, so results do not depend on --batch-size.
-            preds = completer.complete_many(maps, steps, sampler, seed, on_batch=advance, samples=samples)
+            if mode:
+                preds = [c.mode for c in completer.complete_all(maps, steps, sampler, seed, on_batch=advance, samples=samples)]
+            else:
+                preds = completer.complete_many(maps, steps, sampler, seed, on_batch=advance, samples=samples)
         seconds = time.perf_counter() - t0
         items = []
         for p_in, p_out, p_vec, before, after in zip(inputs, outputs, vectors, maps, preds):
@@ -92,7 +102,8 @@ def register(app: typer.Typer) -> None:
                           "observed_fraction": round(float((before != 0).mean()), 4),
                           "completed_fraction": round(float((after != 0).mean()), 4)})
         result = {"checkpoint": str(checkpoint), "variant": completer.variant, "sampler": sampler,
-                  "steps": steps or completer.default_steps, "samples": samples, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
+                  "steps": steps or completer.default_steps, "samples": samples, "mode": mode,
+                  "obstacle_threshold": obstacle_threshold, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
                   "seconds_per_map": round(seconds / len(items), 3), "items": items}
 
         def human() -> None:

@@ -51,6 +51,7 @@ def register(app: typer.Typer) -> None:
         reference: Annotated[str, typer.Option("--reference", help="Score against 'truth' (the scene's true layout, when recorded) or 'target' (the explored map at step F, the paper's ground truth).")] = "truth",
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
         precision: Annotated[str, typer.Option(help="Sampling precision: auto (bf16 where available) | fp32.")] = "auto",
+        obstacle_threshold: Annotated[Optional[float], typer.Option("--obstacle-threshold", help="The posterior mode's and the oneshot baseline's map: obstacle or object where their summed probability is at least this (0.25: the IoU-optimal rule on training houses; default: each cell's most likely label).")] = None,
         noise: Annotated[str, typer.Option("--noise", help="per-pair: each pair's noise from (seed, pair id); shared: one draw for every pair (records before 2026-12-21).")] = "per-pair",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -83,6 +84,7 @@ def register(app: typer.Typer) -> None:
             retrieval_data=str(retrieval_data) if retrieval_data else None,
             reference=reference,
             examples=examples,
+            obstacle_threshold=obstacle_threshold,
         )
         cfg.resolved_variants()  # reject bad --variants before touching the data
         out_dir = out or Path("runs") / f"eval-{data.resolve().name}-{split}"
