@@ -28,7 +28,7 @@ def snapshot_pairs(writer, unit: str, step: int, snapshot: np.ndarray, target: n
     inp_full = np.where(observed_mask(snapshot), target, UNKNOWN).astype(np.int16)
     records = []
     for a in range(cfg.augment):
-        view = View() if a == 0 else View.random(np.random.default_rng([*seed_key, a]))
+        view = pair_view(seed_key, a)
         views = make_views([inp_full, target, truth], valid, view, cfg.resolution, cfg.crop_margin)
         if views is None:
             continue
@@ -44,6 +44,30 @@ def snapshot_pairs(writer, unit: str, step: int, snapshot: np.ndarray, target: n
         rec.update(writer.write_pair(pid, PairImages(inp, tgt, tru)))
         records.append(rec)
     return records
+
+
+def pair_view(seed_key: list[int], aug: int) -> View:
+    """View `aug` of a snapshot: 0 unrotated, the others a rotation + flip drawn from seed_key + [aug]."""
+    return View() if aug == 0 else View.random(np.random.default_rng([*seed_key, aug]))
+
+
+def crop_like_pair(ds, record: dict, maps: list[np.ndarray], final: np.ndarray | None = None) -> list[np.ndarray]:
+    """Full-grid maps of a collected pair's scene (e.g. its true map with other furniture, or its
+    rooms), rotated and cropped exactly as the pair's own maps were. `final`: the episode's final
+    map (episodes/<unit>/final.png, read when not given), which the crop is placed around. The view
+    is redrawn from its seed (the manifest rounds the angle), so only plmd collect's folders qualify."""
+    from plmd_cli.labelmap import read_label_map
+
+    cfg = ds.meta.get("config") or {}
+    unit = record["id"].split("_t")[0]  # h0004_e00_t0125_a1 -> h0004_e00
+    if final is None:
+        final = read_label_map(ds.root / "episodes" / unit / "final.png", ds.palette)
+    key = [int(cfg.get("seed", 0)), int(unit[1:].split("_")[0]), int(record["episode"]), int(record["step"])]
+    views = make_views(maps, observed_mask(final), pair_view(key, int(record["aug"])), ds.resolution,
+                       int(cfg.get("crop_margin", 2)))
+    if views is None:
+        raise PlmdError(f"{ds.root}: episode {unit} has an empty final map; its pairs cannot be re-cropped.")
+    return views
 
 
 def split_by_scene(scenes: list, seed: int, val_fraction: float) -> dict:

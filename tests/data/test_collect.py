@@ -123,3 +123,20 @@ def test_scene_dir_of_house_files(tmp_path):
     ds = open_dataset(tmp_path / "data")
     assert {r["scene"] for r in ds.records} == {"home1", "home2"}
     assert res["counts"]["scenes_train"] == 1 and res["counts"]["scenes_val"] == 1
+
+
+def test_crop_like_pair_recrops_a_scene_map_exactly_as_each_pair_was(tmp_path):
+    from plmd_cli.data.pairs import crop_like_pair
+    from plmd_cli.labelmap import read_label_map
+
+    out = tmp_path / "data"
+    r = run_cli("collect", *TINY, "--scenes", "1", "--augment", "3", "--out", out)
+    assert r.returncode == 0, r.stderr
+    ds = open_dataset(out)
+    rotated = [rec for rec in ds.records if rec["aug"] > 0 and rec["angle_deg"] % 90]
+    assert rotated, "the test needs pairs seen at an arbitrary angle"
+    for rec in ds.records:
+        unit = rec["id"].split("_t")[0]
+        truth = read_label_map(out / "episodes" / unit / "truth.png", ds.palette)
+        again, = crop_like_pair(ds, rec, [truth])
+        assert (again == ds.read(rec, "truth")).all(), rec["id"]

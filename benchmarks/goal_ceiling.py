@@ -1,0 +1,155 @@
+"""How many hidden goals could a model find at best? A layout oracle on evaluate's goal trials; prints JSON.
+
+    .venv/bin/python benchmarks/goal_ceiling.py --data runs/data-h60 --split val --furnishings 64 \
+        --png docs/evaluate/goal_ceiling.png
+
+The embedded world draws a house's rooms first and its furniture after them (world/layout.py,
+world/furnish.py), so a house's furniture can be redrawn with its rooms kept. For every house of
+the split this redraws the furniture `--furnishings` times, renders each true top-down map, and
+crops it like each pair (data/crop.py: the pair's view, around the episode's final map). The
+**layout oracle** of a pair is then, per category, the share of those maps that put the category
+on each cell: it knows the unseen rooms exactly (walls, doors, room types) and the placement rules,
+but not where this house's furniture went. Its goals are picked as evaluate's probability goal
+hits are (`report.evaluate.goal_hits` with the per-category probabilities, unknown cells only), on
+the same trials and radius, so its hit rate is a ceiling in practice for a model that has to guess
+the rooms as well (a model can beat it only by reading from the seen furniture where the unseen
+furniture went). Also scored on the same trials:
+- `walls`: the same, with the room types shuffled among the house's rooms in every redraw: it
+  knows the unseen walls and doors but not which room is the bedroom;
+- `truth`: the true map's own goal cells as the probability (what the pick rule loses when the
+  answer is known: small objects, the radius).
+Chance (a uniformly random in-house cell) is evaluate's `chance` row on the same pairs.
+
+Every crop of the house's own true map is checked against the pair's stored truth; a dataset not
+collected from the embedded procedural houses (or from other house options) is refused.
+
+Measured 2026-12-22: the model card's "How many goals can be found" section.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--split", default="val")
+    ap.add_argument("--furnishings", type=int, default=64, help="redrawn furniture per house")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--limit-houses", type=int, help="the first N houses of the split only")
+    ap.add_argument("--png", help="draw the oracle's goal probability for some trials here")
+    ap.add_argument("--png-every", type=int, default=40, help="draw every n-th goal trial")
+    args = ap.parse_args()
+
+    from plmd_cli.core.errors import PlmdError
+    from plmd_cli.data.pairs import crop_like_pair
+    from plmd_cli.data.store import open_dataset
+    from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb, read_label_map
+    from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
+    from plmd_cli.world.furnish import furnish_house
+    from plmd_cli.world.layout import generate_house
+    from plmd_cli.world.sources import scene_from_house
+
+    ds = open_dataset(args.data)
+    collect = ds.meta.get("config") or {}
+    if collect.get("scene_dir") is not None:
+        raise SystemExit(f"{args.data} was collected from scene files, not the embedded procedural houses: "
+                         "the oracle redraws the furniture of procedural houses only.")
+    cfg = EvaluateConfig(data=args.data)
+    pal = ds.palette
+    n_cat = pal.n
+    by_house: dict[str, list[dict]] = defaultdict(list)
+    for rec in ds.split(args.split):
+        by_house[rec["scene"]].append(rec)
+    houses = sorted(by_house)[: args.limit_houses]
+    hits: dict[str, list[bool]] = {k: [] for k in ("oracle", "walls", "truth")}
+    by_category: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
+    drawn, trial, start = [], 0, time.time()
+    for h, name in enumerate(houses):
+        seed = int(name.rsplit("-", 1)[1])
+        own = scene_from_house(generate_house(seed)).topdown_labels(pal)
+        bare = generate_house(seed, furnish=False)
+        types = [room.type for room in bare.rooms]
+        redrawn, shuffled = [], []
+        for k in range(args.furnishings):
+            rng = np.random.default_rng([args.seed, seed, k])
+            bare.objects = furnish_house(bare, rng)
+            redrawn.append(scene_from_house(bare).topdown_labels(pal))
+            for room, t in zip(bare.rooms, rng.permutation(types)):
+                room.type = str(t)
+            bare.objects = furnish_house(bare, rng)
+            shuffled.append(scene_from_house(bare).topdown_labels(pal))
+            for room, t in zip(bare.rooms, types):
+                room.type = t
+        n_k = args.furnishings
+        finals: dict[str, np.ndarray] = {}
+        for rec in by_house[name]:
+            unit = rec["id"].split("_t")[0]
+            if unit not in finals:
+                finals[unit] = read_label_map(ds.root / "episodes" / unit / "final.png", pal)
+            crops = crop_like_pair(ds, rec, [own, *redrawn, *shuffled], finals[unit])
+            inp, truth = ds.read(rec, "input"), ds.read(rec, "truth")
+            if not np.array_equal(crops[0], truth):
+                raise PlmdError(f"{name}: the redrawn house does not reproduce pair {rec['id']}'s truth; "
+                                "the oracle needs houses made by generate_house(seed) with its default options.")
+            maps = np.stack(crops[1:])  # (2K, H, W): K redrawn, then K with shuffled room types
+            unknown = inp == UNKNOWN
+            onehot = np.stack([maps == CATEGORY_BASE + c for c in range(n_cat)], axis=1)  # (K, n, H, W)
+            trials = goal_trials(inp, truth, pal, cfg.goals)
+            if not trials:
+                continue
+            mpp = ds.metres_per_pixel(rec)[0]
+            truth_p = np.stack([truth == CATEGORY_BASE + c for c in range(n_cat)]).astype(np.float32)
+            readouts = {"oracle": onehot[:n_k].mean(0), "walls": onehot[n_k:].mean(0), "truth": truth_p}
+            for key, probs in readouts.items():
+                got = goal_hits(None, trials, truth, pal, mpp, cfg, probs * unknown)
+                hits[key] += got.values()
+                for goal, hit in got.items():
+                    by_category[key][goal].append(hit)
+            for j, (goal, lab) in enumerate(trials.items()):
+                if args.png and (trial + j) % args.png_every == 0:
+                    drawn.append((labels_to_rgb(inp, pal), labels_to_rgb(truth, pal),
+                                  readouts["oracle"][lab - CATEGORY_BASE] * unknown, truth == lab, goal))
+            trial += len(trials)
+        print(f"house {h + 1}/{len(houses)} {name}: {trial} trials, {time.time() - start:.0f} s", flush=True,
+              file=sys.stderr)
+    out = {"data": args.data, "split": args.split, "houses": len(houses), "furnishings": args.furnishings,
+           "goal_trials": len(hits["oracle"]), "hit_radius_m": cfg.hit_radius_m,
+           "goal_hit": {k: round(float(np.mean(v)), 3) for k, v in hits.items()},
+           "goal_hit_by_category": {k: {g: [round(float(np.mean(v)), 3), len(v)] for g, v in sorted(c.items())}
+                                    for k, c in by_category.items()},
+           "seconds": round(time.time() - start, 1)}
+    if args.png and drawn:
+        draw(drawn).save(args.png)
+        out["png"] = args.png
+    print(json.dumps(out, indent=2))
+
+
+def draw(rows, scale: int = 2):
+    """Rows: input, truth, the oracle's goal probability (white = its largest) with the goal's true cells red."""
+    from PIL import Image, ImageDraw
+
+    h, w = rows[0][0].shape[:2]
+    H, W, pad = h * scale, w * scale, 14
+    canvas = Image.new("RGB", (3 * (W + 4), len(rows) * (H + pad) + pad), (255, 255, 255))
+    pen = ImageDraw.Draw(canvas)
+    for r, (inp, truth, prob, goal_cells, goal) in enumerate(rows):
+        grey = (255 * prob / max(float(prob.max()), 1e-6)).astype(np.uint8)
+        img = np.repeat(grey[..., None], 3, axis=2)
+        img[goal_cells] = (255, 0, 0)
+        for c, (tile, text) in enumerate(zip((inp, truth, img), (goal, "truth", "layout oracle"))):
+            x, y = c * (W + 4), r * (H + pad)
+            canvas.paste(Image.fromarray(tile).resize((W, H), Image.NEAREST), (x, y + pad))
+            pen.text((x + 2, y + 1), text, fill=(0, 0, 0))
+    return canvas
+
+
+if __name__ == "__main__":
+    main()
