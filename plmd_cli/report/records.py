@@ -109,12 +109,14 @@ class EvalRun:
     reference: str = "truth"
     noise: str = "shared"  # records before evaluate's --noise drew one noise for every pair
     split: str = "val"  # the tables are of val pairs; another split (e.g. new houses scored as train) ranks after
+    obstacle_threshold: float | None = None  # the decided maps' rule (None: the argmax, which the tables prefer)
 
     def settings(self, model: ModelId | None) -> str:
         """How the learned variants were sampled and scored: cells of one table should agree."""
         steps = self.steps or (model.T if model else None)
+        rule = f", obstacle where P >= {self.obstacle_threshold:g}" if self.obstacle_threshold is not None else ""
         return (f"{steps or '?'} steps, {self.samples} sample(s), {self.sampler}, {self.noise} noise, "
-                f"against the {self.reference}")
+                f"against the {self.reference}{rule}")
 
 
 @dataclass(frozen=True)
@@ -332,7 +334,8 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
     return EvalRun(rel, version, agg, models, str(scene_set), pairs if isinstance(pairs, int) else 0,
                    cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
                    str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"),
-                   str(cfg.get("noise") or "shared"), str(dataset.get("split", cfg.get("split", "val"))))
+                   str(cfg.get("noise") or "shared"), str(dataset.get("split", cfg.get("split", "val"))),
+                   _num(cfg.get("obstacle_threshold"), "config.obstacle_threshold"))
 
 
 def _add_hits_by_category(agg: dict, records) -> None:
