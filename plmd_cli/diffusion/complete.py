@@ -52,13 +52,15 @@ def decide_mode(small: np.ndarray, label_probs: np.ndarray, obstacle_threshold: 
     category) where their summed probability is at least θ and the most likely other one (outside,
     free) elsewhere. Blocking cells are the rarer class, so an IoU-optimal decision sits below 0.5:
     θ = 0.25 (chosen on training houses) lifts the shipped model's obstacle IoU on the held-out
-    houses from 0.35 to 0.40 (benchmarks/mode_confusion.py --obstacle-thresholds)."""
+    houses from 0.35 to 0.40, and costs 1.8 dB of PSNR (results/eval-thr25): a map for planning
+    around obstacles, not the default."""
     if obstacle_threshold is None:
         decided = label_probs.argmax(1)
     else:
         blocking = label_probs[:, OBSTACLE:].sum(1) >= obstacle_threshold
         decided = np.where(blocking, OBSTACLE + label_probs[:, OBSTACLE:].argmax(1), label_probs[:, :OBSTACLE].argmax(1))
     return np.where(small != UNKNOWN, small, decided).astype(np.int16)
+
 
 @dataclass(frozen=True)
 class Completion:
