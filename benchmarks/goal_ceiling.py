@@ -1,6 +1,6 @@
 """How many hidden goals could a model find at best? A layout oracle on evaluate's goal trials; prints JSON.
 
-    .venv/bin/python benchmarks/goal_ceiling.py --data runs/data-h60 --split val --furnishings 64 \
+    .venv/bin/python benchmarks/goal_ceiling.py --data runs/data-h60 --split val --furnishings 32 \
         --png docs/evaluate/goal_ceiling.png
 
 The embedded world draws a house's rooms first and its furniture after them (world/layout.py,
@@ -23,7 +23,8 @@ Chance (a uniformly random in-house cell) is evaluate's `chance` row on the same
 Every crop of the house's own true map is checked against the pair's stored truth; a dataset not
 collected from the embedded procedural houses (or from other house options) is refused.
 
-Measured 2026-12-22: the model card's "How many goals can be found" section.
+Measured 2026-12-22 (4 min for 12 houses on one thread): the model card's "How many hidden goals
+can be found at all" section.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", required=True)
     ap.add_argument("--split", default="val")
-    ap.add_argument("--furnishings", type=int, default=64, help="redrawn furniture per house")
+    ap.add_argument("--furnishings", type=int, default=32, help="redrawn furniture per house")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--limit-houses", type=int, help="the first N houses of the split only")
     ap.add_argument("--png", help="draw the oracle's goal probability for some trials here")
