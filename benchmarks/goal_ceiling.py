@@ -16,6 +16,9 @@ the rooms as well (a model can beat it only by reading from the seen furniture w
 furniture went). Also scored on the same trials:
 - `walls`: the same, with the room types shuffled among the house's rooms in every redraw: it
   knows the unseen walls and doors but not which room is the bedroom;
+- `walls_seen`: the types shuffled only among the rooms the pair's input shows no cell of: the
+  seen rooms keep their types (a net can tell them from their furniture), so the types left
+  over for the unseen rooms are known as a set, not which room has which;
 - `truth`: the true map's own goal cells as the probability (what the pick rule loses when the
   answer is known: small objects, the radius).
 Chance (a uniformly random in-house cell) is evaluate's `chance` row on the same pairs.
@@ -23,7 +26,7 @@ Chance (a uniformly random in-house cell) is evaluate's `chance` row on the same
 Every crop of the house's own true map is checked against the pair's stored truth; a dataset not
 collected from the embedded procedural houses (or from other house options) is refused.
 
-Measured 2026-12-22 (4 min for 12 houses on one thread): the model card's "How many hidden goals
+Measured 2026-12-22 (18 min for the 12 held-out houses on one thread, most of it `walls_seen`): the model card's "How many hidden goals
 can be found at all" section.
 """
 
@@ -70,37 +73,54 @@ def main() -> None:
     for rec in ds.split(args.split):
         by_house[rec["scene"]].append(rec)
     houses = sorted(by_house)[: args.limit_houses]
-    hits: dict[str, list[bool]] = {k: [] for k in ("oracle", "walls", "truth")}
+    hits: dict[str, list[bool]] = {k: [] for k in ("oracle", "walls", "walls_seen", "truth")}
     by_category: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
     drawn, trial, start = [], 0, time.time()
     for h, name in enumerate(houses):
         seed = int(name.rsplit("-", 1)[1])
-        own = scene_from_house(generate_house(seed)).topdown_labels(pal)
+        own_scene = scene_from_house(generate_house(seed))
+        own, rooms = own_scene.topdown_labels(pal), own_scene.room_map + 1  # room index + 1; 0 outside
         bare = generate_house(seed, furnish=False)
         types = [room.type for room in bare.rooms]
+
+        def redraw(rng, shuffle=()):
+            """A true map with new furniture; the rooms listed in `shuffle` swap types among themselves."""
+            order = list(range(len(types)))
+            if shuffle:
+                for i, j in zip(shuffle, rng.permutation(list(shuffle))):
+                    order[i] = int(j)
+            for room, i in zip(bare.rooms, order):
+                room.type = types[i]
+            bare.objects = furnish_house(bare, rng)
+            labels = scene_from_house(bare).topdown_labels(pal)
+            for room, t in zip(bare.rooms, types):
+                room.type = t
+            return labels
+
         redrawn, shuffled = [], []
         for k in range(args.furnishings):
             rng = np.random.default_rng([args.seed, seed, k])
-            bare.objects = furnish_house(bare, rng)
-            redrawn.append(scene_from_house(bare).topdown_labels(pal))
-            for room, t in zip(bare.rooms, rng.permutation(types)):
-                room.type = str(t)
-            bare.objects = furnish_house(bare, rng)
-            shuffled.append(scene_from_house(bare).topdown_labels(pal))
-            for room, t in zip(bare.rooms, types):
-                room.type = t
+            redrawn.append(redraw(rng))
+            shuffled.append(redraw(rng, range(len(types))))
         n_k = args.furnishings
+        by_unseen: dict[tuple, list[np.ndarray]] = {}  # unseen rooms -> K redraws with their types shuffled
         finals: dict[str, np.ndarray] = {}
         for rec in by_house[name]:
             unit = rec["id"].split("_t")[0]
             if unit not in finals:
                 finals[unit] = read_label_map(ds.root / "episodes" / unit / "final.png", pal)
-            crops = crop_like_pair(ds, rec, [own, *redrawn, *shuffled], finals[unit])
+            crops = crop_like_pair(ds, rec, [own, rooms, *redrawn, *shuffled], finals[unit])
             inp, truth = ds.read(rec, "input"), ds.read(rec, "truth")
             if not np.array_equal(crops[0], truth):
                 raise PlmdError(f"{name}: the redrawn house does not reproduce pair {rec['id']}'s truth; "
                                 "the oracle needs houses made by generate_house(seed) with its default options.")
-            maps = np.stack(crops[1:])  # (2K, H, W): K redrawn, then K with shuffled room types
+            seen = set(np.unique(crops[1][inp != UNKNOWN]).tolist()) - {0}
+            unseen = tuple(i for i in range(len(types)) if i + 1 not in seen)
+            if unseen not in by_unseen:
+                by_unseen[unseen] = [redraw(np.random.default_rng([args.seed, seed, k, 1, *unseen]), unseen)
+                                     for k in range(n_k)]
+            # (3K, H, W): K redrawn, K with every room type shuffled, K with the unseen rooms' shuffled
+            maps = np.stack(crops[2:] + crop_like_pair(ds, rec, by_unseen[unseen], finals[unit]))
             unknown = inp == UNKNOWN
             onehot = np.stack([maps == CATEGORY_BASE + c for c in range(n_cat)], axis=1)  # (K, n, H, W)
             trials = goal_trials(inp, truth, pal, cfg.goals)
@@ -108,7 +128,8 @@ def main() -> None:
                 continue
             mpp = ds.metres_per_pixel(rec)[0]
             truth_p = np.stack([truth == CATEGORY_BASE + c for c in range(n_cat)]).astype(np.float32)
-            readouts = {"oracle": onehot[:n_k].mean(0), "walls": onehot[n_k:].mean(0), "truth": truth_p}
+            readouts = {"oracle": onehot[:n_k].mean(0), "walls": onehot[n_k : 2 * n_k].mean(0),
+                        "walls_seen": onehot[2 * n_k :].mean(0), "truth": truth_p}
             for key, probs in readouts.items():
                 got = goal_hits(None, trials, truth, pal, mpp, cfg, probs * unknown)
                 hits[key] += got.values()
