@@ -36,11 +36,10 @@ import torch
 import torch.nn.functional as F
 from scipy import ndimage
 
+from oneshot_probe import best_cell, category_probs, draw_batch, fine_tune, load_oneshot, widen
 from plmd_cli.data.torch_dataset import LabelMapPairs
-from plmd_cli.diffusion.checkpoint import load_checkpoint
-from plmd_cli.diffusion.train import augment_labels, masked_cross_entropy
+from plmd_cli.diffusion.train import masked_cross_entropy
 from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN
-from plmd_cli.localize import ProbabilityConfig, localize_probability
 from plmd_cli.report.evaluate import OBJECTNAV_GOALS, goal_trials
 from plmd_cli.report.metrics import goal_hit
 
@@ -57,21 +56,6 @@ def within_radius(target: np.ndarray, n: int, mpp: float, radius_m: float = 1.0)
     return out
 
 
-def add_head(model, n: int) -> int:
-    """Widen the oneshot UNet's output conv by n channels (zero weights, bias -4: sigmoid 0.018);
-    returns the number of class channels before them."""
-    old = model.main_net.unet.out
-    k = old.out_channels
-    new = torch.nn.Conv2d(old.in_channels, k + n, 3, padding=1)
-    with torch.no_grad():
-        new.weight.zero_()
-        new.bias.fill_(-4.0)
-        new.weight[:k], new.bias[:k] = old.weight, old.bias
-        new.weight[k:].normal_(0, 1e-3)
-    model.main_net.unet.out = new
-    return k
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--checkpoint", default="checkpoints/oneshot-deep-h420")
@@ -85,42 +69,24 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
 
-    model, _ = load_checkpoint(args.checkpoint)
-    if not model.cfg.spec.oneshot:
-        raise SystemExit(f"{args.checkpoint} is not a oneshot checkpoint.")
+    model = load_oneshot(args.checkpoint)
     pal, codec, unet = model.palette, model.codec, model.main_net.unet
     n = pal.n
-    k = add_head(model, n)
-
-    def forward(inp):
-        mu = codec.image(inp, "combined")
-        out = unet(mu, mu, torch.full((inp.shape[0],), model.sde.T, dtype=torch.long)).float()
-        return out[:, :k], out[:, k:]
+    forward = widen(model, n, bias=-4.0, noise=1e-3)  # sigmoid(-4) = 0.018: few cells near a goal
 
     train = LabelMapPairs(args.train, split="train", palette=pal)
     mpp = [r["metres_per_pixel"] for r in train.records]
-    opt = torch.optim.AdamW(unet.parameters(), lr=args.lr, weight_decay=0.0)
-    g = torch.Generator().manual_seed(1)
-    t0 = time.time()
-    unet.train()
-    for step in range(1, args.steps + 1):
-        idx = torch.randint(len(train), (8,), generator=g)
-        rot, flip = torch.randint(4, (8,), generator=g), torch.randint(2, (8,), generator=g)
-        labels = torch.stack([torch.from_numpy(np.stack(train.labels(int(i))).astype(np.int64)) for i in idx])
-        labels = augment_labels(labels, rot, flip)
+
+    def step_loss(g):
+        idx, labels = draw_batch(train, g)
         target, inp = labels[:, 0], labels[:, 1]
         logits, goal_logits = forward(inp)
         goal = torch.from_numpy(np.stack([within_radius(t.numpy(), n, mpp[int(i)]) for t, i in zip(target, idx)]))
         loss = masked_cross_entropy(logits, codec.classes(target, "combined"), inp == UNKNOWN)
-        loss = loss + args.goal_weight * F.binary_cross_entropy_with_logits(goal_logits, goal)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(unet.parameters(), 1.0)
-        opt.step()
-        if step % 100 == 0:
-            print(f"step {step}/{args.steps} loss {loss.item():.3f} {time.time() - t0:.0f} s", flush=True)
+        return loss + args.goal_weight * F.binary_cross_entropy_with_logits(goal_logits, goal)
 
-    unet.eval()
+    t0 = time.time()
+    fine_tune(unet, args.steps, args.lr, step_loss)
     val = LabelMapPairs(args.val, split="val", palette=pal)
     rows = []
     with torch.inference_mode():
@@ -128,18 +94,15 @@ def main() -> None:
             _, inp = val.labels(i)
             ref, scale = val.datasets[0].read(rec, "truth"), rec["metres_per_pixel"]
             logits, goal_logits = forward(torch.from_numpy(inp.astype(np.int64))[None])
-            cat = logits.softmax(1)[0, CATEGORY_BASE:].numpy().copy()
+            cat = category_probs(logits, inp, n)
             seen = inp != UNKNOWN
-            for c in range(n):  # observed cells hold their observed category, as Completer pastes them
-                cat[c][seen] = inp[seen] == CATEGORY_BASE + c
             head = torch.sigmoid(goal_logits[0]).numpy()
             for name, lab in goal_trials(inp, ref, pal, OBJECTNAV_GOALS).items():
                 c = lab - CATEGORY_BASE
                 h = head[c]
 
                 def by_mass(p):
-                    best = localize_probability(p, pal, name, metres_per_pixel=scale, prob=ProbabilityConfig(floor=0.0)).best
-                    return (best.row, best.col)
+                    return best_cell(p, pal, name, scale)
 
                 picks = {"softmax": by_mass(cat), "head": np.unravel_index(int(np.argmax(h)), h.shape),
                          "head_smooth": np.unravel_index(int(np.argmax(ndimage.gaussian_filter(h, 2.0))), h.shape),

@@ -33,12 +33,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from oneshot_probe import best_cell, category_probs, draw_batch, fine_tune, keep_observed, load_oneshot, widen
 from plmd_cli.data.pairs import crop_like_pair
 from plmd_cli.data.torch_dataset import LabelMapPairs
-from plmd_cli.diffusion.checkpoint import load_checkpoint
-from plmd_cli.diffusion.train import augment_labels, masked_cross_entropy
+from plmd_cli.diffusion.train import masked_cross_entropy
 from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, read_label_map
-from plmd_cli.localize import ProbabilityConfig, localize_probability
 from plmd_cli.report.evaluate import OBJECTNAV_GOALS, goal_trials
 from plmd_cli.report.metrics import goal_hit
 
@@ -78,19 +77,6 @@ def room_maps(pairs: LabelMapPairs) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def add_head(model, n: int) -> int:
-    """Widen the oneshot UNet's output conv by n zero-initialised channels; returns the class channels before them."""
-    old = model.main_net.unet.out
-    k = old.out_channels
-    new = torch.nn.Conv2d(old.in_channels, k + n, 3, padding=1)
-    with torch.no_grad():
-        new.weight.zero_()
-        new.bias.zero_()
-        new.weight[:k], new.bias[:k] = old.weight, old.bias
-    model.main_net.unet.out = new
-    return k
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--checkpoint", default="checkpoints/oneshot-deep-h420")
@@ -105,17 +91,10 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
 
-    model, _ = load_checkpoint(args.checkpoint)
-    if not model.cfg.spec.oneshot:
-        raise SystemExit(f"{args.checkpoint} is not a oneshot checkpoint.")
+    model = load_oneshot(args.checkpoint)
     pal, codec, unet = model.palette, model.codec, model.main_net.unet
     n, R = pal.n, len(ROOM_TYPES)
-    k = add_head(model, R)
-
-    def forward(inp):
-        mu = codec.image(inp, "combined")
-        out = unet(mu, mu, torch.full((inp.shape[0],), model.sde.T, dtype=torch.long)).float()
-        return out[:, :k], out[:, k:]
+    forward = widen(model, R)
 
     train = LabelMapPairs(args.train, split="train", palette=pal, supervision="truth")
     rooms = room_maps(train)
@@ -130,28 +109,15 @@ def main() -> None:
     area = np.array([sum(int((rooms[i] == r).sum()) for i in range(0, len(train), 7)) for r in range(R)])
     density /= np.maximum(area, 1)[:, None]
 
-    opt = torch.optim.AdamW(unet.parameters(), lr=args.lr, weight_decay=0.0)
-    g = torch.Generator().manual_seed(1)
-    t0 = time.time()
-    unet.train()
-    for step in range(1, args.steps + 1):
-        idx = torch.randint(len(train), (8,), generator=g)
-        rot, flip = torch.randint(4, (8,), generator=g), torch.randint(2, (8,), generator=g)
-        stack = [np.concatenate([np.stack(train.labels(int(i))), rooms[int(i)][None].astype(np.int16)]) for i in idx]
-        labels = augment_labels(torch.from_numpy(np.stack(stack).astype(np.int64)), rot, flip)
+    def step_loss(g):
+        _, labels = draw_batch(train, g, rooms)
         target, inp, room = labels[:, 0], labels[:, 1], labels[:, 2]
         logits, room_logits = forward(inp)
         loss = masked_cross_entropy(logits, codec.classes(target, "combined"), inp == UNKNOWN)
-        if args.room_weight:
-            loss = loss + args.room_weight * F.cross_entropy(room_logits, room)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(unet.parameters(), 1.0)
-        opt.step()
-        if step % 100 == 0:
-            print(f"step {step}/{args.steps} loss {loss.item():.3f} {time.time() - t0:.0f} s", file=sys.stderr, flush=True)
+        return loss + args.room_weight * F.cross_entropy(room_logits, room) if args.room_weight else loss
 
-    unet.eval()
+    t0 = time.time()
+    fine_tune(unet, args.steps, args.lr, step_loss)
     results = {}
     for spec in args.val.split(","):
         root, split = spec.rsplit(":", 1)
@@ -162,19 +128,13 @@ def main() -> None:
                 _, inp = val.labels(i)
                 ref, scale = val.datasets[0].read(rec, "truth"), rec["metres_per_pixel"]
                 logits, room_logits = forward(torch.from_numpy(inp.astype(np.int64))[None])
-                cat = logits.softmax(1)[0, CATEGORY_BASE:].numpy().copy()
+                cat = category_probs(logits, inp, n)
                 room_p = room_logits.softmax(1)[0].numpy()  # (R, H, W)
-                prior = np.einsum("rhw,rc->chw", room_p, density)
-                seen = inp != UNKNOWN
-                for c in range(n):  # observed cells hold their observed category, as Completer pastes them
-                    cat[c][seen] = prior[c][seen] = inp[seen] == CATEGORY_BASE + c
+                prior = keep_observed(np.einsum("rhw,rc->chw", room_p, density), inp)
                 for name, lab in goal_trials(inp, ref, pal, OBJECTNAV_GOALS).items():
-                    c = lab - CATEGORY_BASE
 
                     def by_mass(p):
-                        best = localize_probability(p, pal, name, metres_per_pixel=scale,
-                                                    prob=ProbabilityConfig(floor=0.0)).best
-                        return (best.row, best.col)
+                        return best_cell(p, pal, name, scale)
 
                     picks = {"softmax": by_mass(cat), "room_prior": by_mass(prior), "softmax_x_room": by_mass(cat * prior)}
                     rows.append({"goal": name} | {r: bool(goal_hit(rc, ref, lab, scale)) for r, rc in picks.items()})
