@@ -52,6 +52,7 @@ def main() -> None:
     ap.add_argument("--png-every", type=int, default=40, help="draw every n-th goal trial")
     args = ap.parse_args()
 
+    from mode_confusion import draw_trials
     from plmd_cli.core.errors import PlmdError
     from plmd_cli.data.pairs import crop_like_pair
     from plmd_cli.data.store import open_dataset
@@ -75,7 +76,7 @@ def main() -> None:
     houses = sorted(by_house)[: args.limit_houses]
     hits: dict[str, list[bool]] = {k: [] for k in ("oracle", "walls", "walls_seen", "truth")}
     by_category: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
-    drawn, trial, start = [], 0, time.time()
+    drawn, trial, start = {}, 0, time.time()
     for h, name in enumerate(houses):
         seed = int(name.rsplit("-", 1)[1])
         own_scene = scene_from_house(generate_house(seed))
@@ -137,8 +138,8 @@ def main() -> None:
                     by_category[key][goal].append(hit)
             for j, (goal, lab) in enumerate(trials.items()):
                 if args.png and (trial + j) % args.png_every == 0:
-                    drawn.append((labels_to_rgb(inp, pal), labels_to_rgb(truth, pal),
-                                  readouts["oracle"][lab - CATEGORY_BASE] * unknown, truth == lab, goal))
+                    drawn[trial + j] = [labels_to_rgb(inp, pal), labels_to_rgb(truth, pal), goal,
+                                        (readouts["oracle"][lab - CATEGORY_BASE] * unknown, truth == lab, None)]
             trial += len(trials)
         print(f"house {h + 1}/{len(houses)} {name}: {trial} trials, {time.time() - start:.0f} s", flush=True,
               file=sys.stderr)
@@ -149,28 +150,9 @@ def main() -> None:
                                     for k, c in by_category.items()},
            "seconds": round(time.time() - start, 1)}
     if args.png and drawn:
-        draw(drawn).save(args.png)
+        draw_trials(drawn, ["layout oracle"]).save(args.png)
         out["png"] = args.png
     print(json.dumps(out, indent=2))
-
-
-def draw(rows, scale: int = 2):
-    """Rows: input, truth, the oracle's goal probability (white = its largest) with the goal's true cells red."""
-    from PIL import Image, ImageDraw
-
-    h, w = rows[0][0].shape[:2]
-    H, W, pad = h * scale, w * scale, 14
-    canvas = Image.new("RGB", (3 * (W + 4), len(rows) * (H + pad) + pad), (255, 255, 255))
-    pen = ImageDraw.Draw(canvas)
-    for r, (inp, truth, prob, goal_cells, goal) in enumerate(rows):
-        grey = (255 * prob / max(float(prob.max()), 1e-6)).astype(np.uint8)
-        img = np.repeat(grey[..., None], 3, axis=2)
-        img[goal_cells] = (255, 0, 0)
-        for c, (tile, text) in enumerate(zip((inp, truth, img), (goal, "truth", "layout oracle"))):
-            x, y = c * (W + 4), r * (H + pad)
-            canvas.paste(Image.fromarray(tile).resize((W, H), Image.NEAREST), (x, y + pad))
-            pen.text((x + 2, y + 1), text, fill=(0, 0, 0))
-    return canvas
 
 
 if __name__ == "__main__":

@@ -131,7 +131,8 @@ def main() -> None:
     out["draws"] = args.draws
     out["models"] = {ck: t.summary() for ck, t in tallies.items()}
     if args.png:
-        draw_trials(drawn, [ck.rstrip("/").split("/")[-1] for ck in names], temperatures[0]).save(args.png)
+        draw_trials(drawn, [ck.rstrip("/").split("/")[-1] for ck in names],
+                    f"goal probability at the first step; hit = the pick at temperature {temperatures[0]:g}").save(args.png)
         out["png"] = args.png
     print(json.dumps(out, indent=2))
 
@@ -194,9 +195,11 @@ class Tally:
                    if self.ious else {})}
 
 
-def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 2):
-    """Rows: input, truth, each model's goal probability (grey, white = its largest) with the goal's
-    true cells red; a caption names the goal and each model's hit or miss."""
+def draw_trials(drawn: dict, names: list[str], footer: str | None = None, scale: int = 2):
+    """Rows (drawn[trial] = [input, truth, goal name, (probability, goal cells, hit or None) per
+    model]): input, truth, each model's goal probability (grey, white = its largest) with the goal's
+    true cells red; a caption names the goal and each model (with its hit or miss when given).
+    Also used by goal_ceiling.py."""
     from PIL import Image, ImageDraw
 
     tiles, captions = [], []
@@ -208,7 +211,7 @@ def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 
             img = np.repeat(grey[..., None], 3, axis=2)
             img[goal_cells] = (255, 0, 0)
             row.append(img)
-            cap.append(f"{name}: {'hit' if hit else 'miss'}")
+            cap.append(name if hit is None else f"{name}: {'hit' if hit else 'miss'}")
         tiles.append(row)
         captions.append(cap)
     h, w = tiles[0][0].shape[:2]
@@ -220,8 +223,8 @@ def draw_trials(drawn: dict, names: list[str], temperature: float, scale: int = 
             x, y = c * (W + 4), r * (H + pad)
             canvas.paste(Image.fromarray(img).resize((W, H), Image.NEAREST), (x, y + pad))
             draw.text((x + 2, y + 1), text[:40], fill=(0, 0, 0))
-    draw.text((2, canvas.height - 12), f"goal probability at the first step; hit = the pick at temperature {temperature:g}",
-              fill=(90, 90, 90))
+    if footer:
+        draw.text((2, canvas.height - 12), footer, fill=(90, 90, 90))
     return canvas
 
 
