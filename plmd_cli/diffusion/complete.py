@@ -27,7 +27,7 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.diffusion.checkpoint import load_checkpoint
 from plmd_cli.diffusion.device import autocast_dtype, resolve_device
 from plmd_cli.diffusion.model import PlmdModel
-from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, check_choice
+from plmd_cli.diffusion.config import CROPS, PRECISIONS, SAMPLERS, VIEW_COUNTS, check_choice
 from plmd_cli.diffusion.sample import predict_labels, step_beliefs
 from plmd_cli.labelmap import (
     CATEGORY_BASE,
@@ -39,6 +39,23 @@ from plmd_cli.labelmap import (
     tensor_to_labels,
 )
 
+
+
+# The rotations and flips of a square grid, in the order `views` takes them: a left-right flip and a
+# half turn first, so 2 and 4 views already cover both mirror images and opposite sides.
+DIHEDRAL_VIEWS = ((0, False), (0, True), (2, False), (2, True), (1, False), (1, True), (3, False), (3, True))
+
+
+def view_of(grids: np.ndarray, quarter_turns: int, flip: bool) -> np.ndarray:
+    """(..., H, W) grids seen in one dihedral view: flipped left-right (if `flip`), then turned."""
+    g = grids[..., ::-1] if flip else grids
+    return np.ascontiguousarray(np.rot90(g, quarter_turns, axes=(-2, -1)))
+
+
+def unview(grids: np.ndarray, quarter_turns: int, flip: bool) -> np.ndarray:
+    """The inverse of view_of."""
+    g = np.rot90(grids, -quarter_turns, axes=(-2, -1))
+    return np.ascontiguousarray(g[..., ::-1] if flip else g)
 
 
 def map_seed(seed: int, index: int) -> int:
@@ -141,19 +158,30 @@ class Completer:
 
     def __init__(self, model: PlmdModel, config: dict | None = None, device: str | torch.device = "cpu",
                  crop_margin: float = 0.25, batch_size: int = 8, crop: str = "auto", precision: str = "auto",
-                 obstacle_threshold: float | None = None):
+                 obstacle_threshold: float | None = None, views: int = 1):
         """`precision` "auto" (default) samples under bf16 autocast where the hardware has it:
         3.4x faster than fp32 for the deep net on this project's CPU (benchmarks/complete.py), and
         the numerics the networks were trained in; "fp32" gives the same bytes on every CPU.
-        `obstacle_threshold`: the posterior mode's decision rule (decide_mode; None: the argmax)."""
+        `obstacle_threshold`: the posterior mode's decision rule (decide_mode; None: the argmax).
+        `views` (1, 2, 4, 8): the belief that the mode and the probabilities are read from is the
+        mean over that many rotations and flips of the input (DIHEDRAL_VIEWS), each turned back.
+        The nets were trained on rotated and flipped maps, so every view is an input they know;
+        where they are not equivariant the mean keeps what the views agree on (8 views: +0.17 dB,
+        +0.015 mIoU for the shipped model's mode on the held-out houses, benchmarks/tta_probe.py).
+        A sample (a diffusion model's labels) is one chain in the input's own view either way."""
         check_choice("crop", crop, CROPS)
         check_choice("precision", precision, PRECISIONS)
         if not 0 <= crop_margin <= 4:
             raise PlmdError(f"--margin must lie in [0, 4], got {crop_margin}.")
         if obstacle_threshold is not None and not 0 < obstacle_threshold <= 1:
             raise PlmdError(f"--obstacle-threshold must lie in (0, 1], got {obstacle_threshold}.")
+        check_choice("views", views, VIEW_COUNTS)
         self.obstacle_threshold = obstacle_threshold
+        self.views = int(views)
         self.crop = crop
+        if views > 1 and not (model.cfg.categorical or model.cfg.spec.oneshot):
+            raise PlmdError("--views averages a belief, which this checkpoint's image head does not give "
+                            "(draw --samples K for a per-cell vote instead).")
         # channels_last lets oneDNN skip layout conversions around every conv: ~25 % faster on CPU.
         self.model = model.eval().to(memory_format=torch.channels_last)
         self.config = config or {}
@@ -291,7 +319,21 @@ class Completer:
         probs = self._category_probs(pred, extras.get("probs")).cpu().numpy() if want_probs else None
         label_probs = extras.get("label_probs") if want_probs else None
         label_probs = None if label_probs is None else label_probs.float().cpu().numpy()
-        return pred.cpu().numpy().astype(np.int16), probs, label_probs
+        pred = pred.cpu().numpy().astype(np.int16)
+        if label_probs is not None and self.views > 1:
+            label_probs = self._view_mean(small, label_probs, seeds, steps)
+            probs = label_probs[:, CATEGORY_BASE : CATEGORY_BASE + self.palette.n]
+            if self.model.cfg.spec.oneshot:  # its map is its argmax, now of the mean belief
+                pred = decide_mode(small, label_probs)
+        return pred, probs, label_probs
+
+    def _view_mean(self, small: np.ndarray, first_view: np.ndarray, seeds: list[int], steps) -> np.ndarray:
+        """The belief (B, L, R, R) averaged over self.views dihedral views; `first_view` is the
+        input's own view's (from the chain run already made, with the same seeds)."""
+        total = first_view.copy()
+        for turns, flip in DIHEDRAL_VIEWS[1 : self.views]:
+            total += unview(self.first_step_beliefs(view_of(small, turns, flip), seeds, steps), turns, flip)
+        return total / self.views
 
     def first_step_beliefs(self, small: np.ndarray, seeds: list[int], steps: int | None = None) -> np.ndarray:
         """(B, R, R) label grids at model resolution -> the belief over every label (B, L, R, R) that

@@ -30,6 +30,7 @@ T_SAMPLINGS = ("uniform", "late", "late-end")
 LR_DECAYS = ("constant", "cosine")
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)
+VIEW_COUNTS = (1, 2, 4, 8)  # Completer's views: dihedral views of the input a belief is averaged over
 
 
 def check_choice(option: str, value, allowed) -> None:

@@ -53,7 +53,7 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import append_jsonl, atomic_write_json, read_jsonl
 from plmd_cli.core.provenance import provenance
 from plmd_cli.diffusion.checkpoint import checkpoint_identity
-from plmd_cli.diffusion.config import SAMPLERS, check_choice
+from plmd_cli.diffusion.config import SAMPLERS, VIEW_COUNTS, check_choice
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
 from plmd_cli.localize import LocalizeConfig, ProbabilityConfig, localize, localize_probability
 from plmd_cli.data.store import Dataset, open_dataset
@@ -80,7 +80,7 @@ EVALUATION_FORMAT = "plmd-evaluation"
 
 
 # EvaluateConfig fields added after evaluations were recorded: what a folder written without one did.
-LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None, "obstacle_threshold": None}
+LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None, "obstacle_threshold": None, "views": 1}
 
 
 @dataclass(frozen=True)
@@ -117,9 +117,13 @@ class EvaluateConfig:
     # The learned models' decided maps (plmd_mode, oneshot): obstacle or object where their summed
     # probability is at least this (diffusion.complete.decide_mode); None: each cell's argmax.
     obstacle_threshold: float | None = None
+    # The learned models' beliefs (plmd_mode, probability goal hits, the oneshot map): the mean
+    # over this many rotations and flips of the input (Completer's views; 1: the input's own).
+    views: int = 1
 
     def __post_init__(self) -> None:
         check_choice("reference", self.reference, ("truth", "target"))
+        check_choice("views", self.views, VIEW_COUNTS)
         if self.obstacle_threshold is not None and not 0 < self.obstacle_threshold <= 1:
             raise PlmdError(f"--obstacle-threshold must lie in (0, 1], got {self.obstacle_threshold}.")
         check_choice("sampler", self.sampler, SAMPLERS)
@@ -328,7 +332,7 @@ def _load_completer(checkpoint: str, ds: Dataset, cfg: EvaluateConfig):
     from plmd_cli.diffusion.complete import Completer  # torch stays out of the baseline path
 
     return Completer.load(checkpoint, device="cpu", palette=ds.palette, precision=cfg.precision,
-                          obstacle_threshold=cfg.obstacle_threshold)
+                          obstacle_threshold=cfg.obstacle_threshold, views=cfg.views)
 
 
 def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completers: dict,

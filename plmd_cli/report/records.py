@@ -110,13 +110,20 @@ class EvalRun:
     noise: str = "shared"  # records before evaluate's --noise drew one noise for every pair
     split: str = "val"  # the tables are of val pairs; another split (e.g. new houses scored as train) ranks after
     obstacle_threshold: float | None = None  # the decided maps' rule (None: the argmax, which the tables prefer)
+    views: int = 1  # dihedral views the learned beliefs were averaged over (1, the paper's one pass, preferred)
+
+    @property
+    def plain_beliefs(self) -> bool:
+        """The learned maps read as the nets give them: one view, each cell's argmax."""
+        return self.obstacle_threshold is None and self.views == 1
 
     def settings(self, model: ModelId | None) -> str:
         """How the learned variants were sampled and scored: cells of one table should agree."""
         steps = self.steps or (model.T if model else None)
         rule = f", obstacle where P >= {self.obstacle_threshold:g}" if self.obstacle_threshold is not None else ""
+        views = f", beliefs over {self.views} views" if self.views != 1 else ""
         return (f"{steps or '?'} steps, {self.samples} sample(s), {self.sampler}, {self.noise} noise, "
-                f"against the {self.reference}{rule}")
+                f"against the {self.reference}{rule}{views}")
 
 
 @dataclass(frozen=True)
@@ -335,7 +342,8 @@ def read_evaluation(folder: Path, rel: str, roots: list[Path]) -> EvalRun:
                    cfg.get("steps"), int(cfg.get("samples") or 1), _machine(prov), prov.get("device"),
                    str(cfg.get("sampler") or "sde"), str(cfg.get("reference") or "truth"),
                    str(cfg.get("noise") or "shared"), str(dataset.get("split", cfg.get("split", "val"))),
-                   _num(cfg.get("obstacle_threshold"), "config.obstacle_threshold"))
+                   _num(cfg.get("obstacle_threshold"), "config.obstacle_threshold"),
+                   int(_num(cfg.get("views", 1), "config.views", allow_none=False)))
 
 
 def _add_hits_by_category(agg: dict, records) -> None:

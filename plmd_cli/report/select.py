@@ -216,7 +216,7 @@ class Context:
             m = r.models.get("plmd")
             pinned = m is not None and m.sha256 == self.default_sha and model == self.default_model
             faithful = m is None or r.steps in (None, m.usual_steps)
-            return (r is not anchor, r.split != "val", r.obstacle_threshold is not None, not pinned, not faithful,
+            return (r is not anchor, r.split != "val", not r.plain_beliefs, not pinned, not faithful,
                     -r.pairs, r.rel)
 
         return min(cands, key=rank)

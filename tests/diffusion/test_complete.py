@@ -236,3 +236,63 @@ def test_content_crop_is_a_square_around_the_observations():
     assert content_crop(np.zeros((4, 4), bool), 0.25) is None
     c = whole_map_crop((50, 80))
     assert (c.top, c.left, c.size) == (-15, 0, 80)  # centred, padded with unknown rows
+
+
+def test_view_of_and_unview_are_inverse_and_cover_the_eight_symmetries():
+    from plmd_cli.diffusion.complete import DIHEDRAL_VIEWS, unview, view_of
+
+    grid = np.arange(12, dtype=np.int16).reshape(1, 3, 4)
+    seen = set()
+    for turns, flip in DIHEDRAL_VIEWS:
+        np.testing.assert_array_equal(unview(view_of(grid, turns, flip), turns, flip), grid)
+        square = np.arange(9).reshape(3, 3)
+        seen.add(view_of(square, turns, flip).tobytes())
+    assert len(seen) == 8  # every view is a different symmetry of the square
+
+
+def test_eight_views_make_a_oneshot_completion_equivariant(tmp_path):
+    """The 8-view mean is over the whole dihedral group, so completing a turned map gives the turned
+    completion; one view does not (an untrained net is not equivariant), so the test can fail."""
+    from plmd_cli.diffusion.complete import view_of
+
+    ck = make_checkpoint(tmp_path / "one", variant="oneshot")
+    _, inp = _partial(3, res=16)
+    turned = view_of(inp, 1, True)
+    gaps = {}
+    for views in (1, 8):
+        completer = Completer.load(ck, views=views)
+        a, b = completer.complete_all([inp]), completer.complete_all([turned])
+        gaps[views] = np.abs(view_of(a[0].probabilities, 1, True) - b[0].probabilities).max()
+        if views == 8:
+            np.testing.assert_array_equal(view_of(a[0].labels, 1, True), b[0].labels)
+            np.testing.assert_array_equal(a[0].labels, a[0].mode)  # a oneshot map is its mode
+    assert gaps[8] < 1e-5 < gaps[1]
+
+
+def test_views_change_a_diffusion_models_belief_but_not_its_sample(tmp_path):
+    from plmd_cli.diffusion.complete import DIHEDRAL_VIEWS, map_seed, unview, view_of
+
+    ck = make_checkpoint(tmp_path / "cat", head="categorical")
+    _, inp = _partial(5, res=16)
+    one, four = Completer.load(ck, precision="fp32"), Completer.load(ck, precision="fp32", views=4)
+    a, b = one.complete_all([inp], steps=3, seed=2)[0], four.complete_all([inp], steps=3, seed=2)[0]
+    np.testing.assert_array_equal(a.labels, b.labels)  # the sample is one chain in the input's own view
+    seeds = [map_seed(2, 0)]
+    mean = np.mean([unview(one.first_step_beliefs(view_of(inp[None], t, f), seeds, 3), t, f)
+                    for t, f in DIHEDRAL_VIEWS[:4]], axis=0)[0]
+    np.testing.assert_allclose(b.probabilities[:, inp == UNKNOWN],
+                               mean[CATEGORY_BASE:CATEGORY_BASE + PAL.n][:, inp == UNKNOWN], atol=1e-6)
+    assert not np.allclose(a.probabilities, b.probabilities)
+    np.testing.assert_array_equal(b.mode[inp != UNKNOWN], inp[inp != UNKNOWN])
+
+
+def test_views_refuse_a_count_outside_the_group_and_an_image_head(tmp_path, tiny_checkpoint, cli):
+    with pytest.raises(PlmdError, match="views"):
+        Completer.load(make_checkpoint(tmp_path / "cat", head="categorical"), views=3)
+    with pytest.raises(PlmdError, match="image head"):
+        Completer.load(tiny_checkpoint, views=8)
+    _, inp = _partial(4, res=16)
+    write_label_map(tmp_path / "in.png", inp, PAL)
+    code, _, err = cli("complete", tmp_path / "in.png", "--out", tmp_path / "o.png", "--checkpoint",
+                       tmp_path / "cat", "--views", "5")
+    assert code == 1 and "--views must be one of 1, 2, 4, 8" in err and not (tmp_path / "o.png").exists()

@@ -316,3 +316,17 @@ def test_nn_baselines_retrieve_from_another_dataset_and_never_from_the_pairs_sco
     other_palette = write_toy_dataset(tmp_path / "other-palette", scenes_train=1, scenes_val=1, palette="semexp")
     code, _, err = cli("evaluate", "--data", fresh, "--retrieval-data", other_palette, "--out", tmp_path / "r4")
     assert code == 1 and "uses palette" in err
+
+
+def test_views_average_the_learned_beliefs_and_keep_the_sample(toy, tiny_categorical_checkpoint, tmp_path):
+    base = EvaluateConfig(data=str(toy), checkpoint=str(tiny_categorical_checkpoint), variants=("plmd", "plmd_mode"),
+                          steps=3, limit=2, examples=0)
+    one = evaluate(base, tmp_path / "one")
+    eight = evaluate(replace(base, views=8), tmp_path / "eight")
+    assert eight["config"]["views"] == 8
+    for a, b in zip(one["records"], eight["records"]):
+        assert a["variants"]["plmd"]["psnr"] == b["variants"]["plmd"]["psnr"]  # one chain either way
+    assert [r["variants"]["plmd_mode"]["psnr"] for r in one["records"]] != \
+        [r["variants"]["plmd_mode"]["psnr"] for r in eight["records"]]
+    with pytest.raises(PlmdError, match="views"):
+        EvaluateConfig(data=str(toy), views=3)

@@ -131,10 +131,12 @@ def test_the_quality_table_takes_val_pairs_over_a_larger_run_on_another_split(ba
     assert cell(report, "PLMD", "psnr").value == 8.22 and cell(report, "unknown filled as free", "psnr").value == 9.57
 
 
-def test_the_quality_table_takes_the_argmax_maps_over_a_larger_thresholded_run(bare):
+@pytest.mark.parametrize("setting, said", [({"obstacle_threshold": 0.25}, "obstacle where P >= 0.25"),
+                                           ({"views": 8}, "beliefs over 8 views")])
+def test_the_quality_table_takes_the_plain_maps_over_a_larger_run_read_otherwise(bare, setting, said):
     write_evaluations(bare / "runs")
     doc = json.loads((bare / "runs/eval-plmd/evaluation.json").read_text())
-    doc["config"] = {**doc["config"], "obstacle_threshold": 0.25}
+    doc["config"] = {**doc["config"], **setting}
     doc["dataset"] = {**doc["dataset"], "pairs": 90}
     doc["aggregate"] = {v: {**a, "obstacle_iou": 0.9} for v, a in doc["aggregate"].items()}
     (bare / "runs/eval-thr").mkdir()
@@ -142,7 +144,7 @@ def test_the_quality_table_takes_the_argmax_maps_over_a_larger_thresholded_run(b
     assert cell(build_report("quality", CFG), "PLMD, posterior mode", "obstacle_iou").value == 0.31
     (bare / "runs/eval-plmd/evaluation.json").unlink()  # alone, it is shown, and says how it decided
     c = cell(build_report("quality", CFG), "PLMD, posterior mode", "obstacle_iou")
-    assert c.value == 0.9 and "obstacle where P >= 0.25" in c.source.settings
+    assert c.value == 0.9 and said in c.source.settings
 
 
 def test_shards_of_one_run_are_merged_episode_by_episode(bare):

@@ -36,6 +36,7 @@ def register(app: typer.Typer) -> None:
         layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of .npy/.npz inputs: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
         mode: Annotated[bool, typer.Option("--mode", help="Write the posterior mode (each cell's most likely label under the first reverse step's belief; categorical and oneshot checkpoints) instead of a sample: the README's best-scoring PLMD map.")] = False,
         obstacle_threshold: Annotated[Optional[float], typer.Option("--obstacle-threshold", help="With --mode: obstacle or object where their summed probability is at least this (0.25 gives the shipped model's best obstacle IoU on training houses; default: the most likely label).")] = None,
+        views: Annotated[int, typer.Option("--views", help="Read the mode and the goal probabilities from the belief averaged over 1, 2, 4 or 8 rotations and flips of the input (categorical and oneshot checkpoints; a sample stays one chain).")] = 1,
         precision: Annotated[str, typer.Option(help="auto (bf16 where the CPU/GPU has it, fastest) | fp32 (the same bytes on every machine).")] = "auto",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -55,7 +56,7 @@ def register(app: typer.Typer) -> None:
         if obstacle_threshold is not None and not mode:
             raise PlmdError("--obstacle-threshold decides the posterior mode's cells; add --mode.")
         completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin,
-                                   precision=precision, obstacle_threshold=obstacle_threshold)
+                                   precision=precision, obstacle_threshold=obstacle_threshold, views=views)
         pal = completer.palette
         if mode and not (completer.model.cfg.categorical or completer.model.cfg.spec.oneshot):
             raise PlmdError(f"--mode needs a checkpoint with a categorical head or a oneshot one; {checkpoint} has an "
@@ -103,7 +104,7 @@ def register(app: typer.Typer) -> None:
                           "completed_fraction": round(float((after != 0).mean()), 4)})
         result = {"checkpoint": str(checkpoint), "variant": completer.variant, "sampler": sampler,
                   "steps": steps or completer.default_steps, "samples": samples, "mode": mode,
-                  "obstacle_threshold": obstacle_threshold, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
+                  "obstacle_threshold": obstacle_threshold, "views": views, "seed": seed, "maps": len(items), "seconds": round(seconds, 3),
                   "seconds_per_map": round(seconds / len(items), 3), "items": items}
 
         def human() -> None:
