@@ -58,9 +58,7 @@ def main() -> None:
     from plmd_cli.data.store import open_dataset
     from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb, read_label_map
     from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
-    from plmd_cli.world.furnish import furnish_house
-    from plmd_cli.world.layout import generate_house
-    from plmd_cli.world.sources import scene_from_house
+    from plmd_cli.report.oracle import HouseRedraws, house_seed
 
     ds = open_dataset(args.data)
     collect = ds.meta.get("config") or {}
@@ -78,31 +76,9 @@ def main() -> None:
     by_category: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
     drawn, trial, start = {}, 0, time.time()
     for h, name in enumerate(houses):
-        seed = int(name.rsplit("-", 1)[1])
-        own_scene = scene_from_house(generate_house(seed))
-        own, rooms = own_scene.topdown_labels(pal), own_scene.room_map + 1  # room index + 1; 0 outside
-        bare = generate_house(seed, furnish=False)
-        types = [room.type for room in bare.rooms]
-
-        def redraw(rng, shuffle=()):
-            """A true map with new furniture; the rooms listed in `shuffle` swap types among themselves."""
-            order = list(range(len(types)))
-            if shuffle:
-                for i, j in zip(shuffle, rng.permutation(list(shuffle))):
-                    order[i] = int(j)
-            for room, i in zip(bare.rooms, order):
-                room.type = types[i]
-            bare.objects = furnish_house(bare, rng)
-            labels = scene_from_house(bare).topdown_labels(pal)
-            for room, t in zip(bare.rooms, types):
-                room.type = t
-            return labels
-
-        redrawn, shuffled = [], []
-        for k in range(args.furnishings):
-            rng = np.random.default_rng([args.seed, seed, k])
-            redrawn.append(redraw(rng))
-            shuffled.append(redraw(rng, range(len(types))))
+        seed = house_seed(name)
+        house = HouseRedraws(seed, pal, args.furnishings, args.seed)
+        own, rooms, redrawn, shuffled = house.own, house.rooms, house.redrawn, house.shuffled
         n_k = args.furnishings
         by_unseen: dict[tuple, list[np.ndarray]] = {}  # unseen rooms -> K redraws with their types shuffled
         finals: dict[str, np.ndarray] = {}
@@ -116,9 +92,9 @@ def main() -> None:
                 raise PlmdError(f"{name}: the redrawn house does not reproduce pair {rec['id']}'s truth; "
                                 "the oracle needs houses made by generate_house(seed) with its default options.")
             seen = set(np.unique(crops[1][inp != UNKNOWN]).tolist()) - {0}
-            unseen = tuple(i for i in range(len(types)) if i + 1 not in seen)
+            unseen = tuple(i for i in range(house.room_count) if i + 1 not in seen)
             if unseen not in by_unseen:
-                by_unseen[unseen] = [redraw(np.random.default_rng([args.seed, seed, k, 1, *unseen]), unseen)
+                by_unseen[unseen] = [house.redraw(np.random.default_rng([args.seed, seed, k, 1, *unseen]), unseen)
                                      for k in range(n_k)]
             # (3K, H, W): K redrawn, K with every room type shuffled, K with the unseen rooms' shuffled
             maps = np.stack(crops[2:] + crop_like_pair(ds, rec, by_unseen[unseen], finals[unit]))

@@ -20,6 +20,10 @@ when the dataset has it, else the explored `target`), and one prediction per var
 - nn_top5_oracle  of the 5 nearest TRAIN targets, the one with the best unknown-region PSNR
                   (an upper bound for retrieval, as in the paper's memorization check, Table 5)
 - chance          goal finding only: the hit rate of a uniformly random cell of the house
+- layout_oracle   goal finding only, on datasets of the embedded houses, asked for by name: the
+  walls_oracle    goal picked from the share of K furniture redraws of the house (rooms kept; or
+                  with the room types shuffled) that put the goal on a cell (report/oracle.py):
+                  how many hidden goals a model could find if it knew the unseen rooms / walls
 
 Scored region: cells unknown in the input that the reference knows (a cell the reference never
 saw cannot be judged). Metrics: see report/metrics.py. Goal hit rate: for each goal category
@@ -57,6 +61,7 @@ from plmd_cli.diffusion.config import SAMPLERS, VIEW_COUNTS, check_choice
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, UNKNOWN, labels_to_rgb, read_label_map, write_label_map
 from plmd_cli.localize import LocalizeConfig, ProbabilityConfig, localize, localize_probability
 from plmd_cli.data.store import Dataset, open_dataset
+from plmd_cli.report.oracle import ORACLES, LayoutOracle
 from plmd_cli.report.metrics import (
     BOUNDARY_TOLERANCE,
     PSNR_CAP_DB,
@@ -72,7 +77,8 @@ from plmd_cli.report.metrics import (
 LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint of their own
 MODE = "plmd_mode"  # the plmd checkpoint's posterior mode (categorical head)
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
-ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + ("chance",)
+GOAL_ONLY = ("chance",) + ORACLES  # variants that draw no map, only pick goals
+ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + GOAL_ONLY
 METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy", "accuracy_all")
 NOISES = ("per-pair", "shared")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
@@ -80,7 +86,8 @@ EVALUATION_FORMAT = "plmd-evaluation"
 
 
 # EvaluateConfig fields added after evaluations were recorded: what a folder written without one did.
-LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None, "obstacle_threshold": None, "views": 1}
+LEGACY_SETTINGS = {"noise": "shared", "retrieval_data": None, "obstacle_threshold": None, "views": 1,
+                   "oracle_furnishings": 32}
 
 
 @dataclass(frozen=True)
@@ -120,6 +127,7 @@ class EvaluateConfig:
     # The learned models' beliefs (plmd_mode, probability goal hits, the oneshot map): the mean
     # over this many rotations and flips of the input (Completer's views; 1: the input's own).
     views: int = 1
+    oracle_furnishings: int = 32  # furniture redraws per house behind the layout oracles' beliefs
 
     def __post_init__(self) -> None:
         check_choice("reference", self.reference, ("truth", "target"))
@@ -137,8 +145,9 @@ class EvaluateConfig:
         return int.from_bytes(digest[:4], "little")  # small: the Completer multiplies it into torch's seed
 
     def resolved_variants(self) -> tuple[str, ...]:
-        if not self.variants:
-            return tuple(v for v in ALL_VARIANTS if self.checkpoint_of(v) or v not in LEARNED + (MODE,))
+        if not self.variants:  # the oracles are asked for by name: ~20 s per house, embedded houses only
+            return tuple(v for v in ALL_VARIANTS
+                         if (self.checkpoint_of(v) or v not in LEARNED + (MODE,)) and v not in ORACLES)
         bad = [v for v in self.variants if v not in ALL_VARIANTS]
         if bad:
             raise PlmdError(f"unknown --variants {', '.join(bad)}; choose from {', '.join(ALL_VARIANTS)}.")
@@ -147,6 +156,8 @@ class EvaluateConfig:
                 raise PlmdError(f"--variants {v} needs --checkpoint CKPT (a folder written by plmd train).")
         if "oneshot" in self.variants and not self.oneshot:
             raise PlmdError("--variants oneshot needs --oneshot CKPT (from plmd train --variant oneshot).")
+        if any(v in ORACLES for v in self.variants) and self.reference != "truth":
+            raise PlmdError("the layout oracles are scored against the true layout; drop --reference target.")
         return tuple(dict.fromkeys(self.variants))
 
     def checkpoint_of(self, variant: str) -> str | None:
@@ -258,6 +269,14 @@ def score_chance(inp, ref, palette, metres_per_pixel, cfg) -> dict:
         "goal_hits": {name: chance_goal_hit(ref, lab, metres_per_pixel, cfg.hit_radius_m) for name, lab in trials.items()}}
 
 
+def score_oracle(probs, inp, ref, palette, metres_per_pixel, cfg) -> dict:
+    """An oracle's row: no map, its probability goal hits over the unknown cells."""
+    trials = goal_trials(inp, ref, palette, cfg.goals)
+    return {k: None for k in METRIC_KEYS} | {
+        "identical_region": False, "goal_hits": {},
+        "goal_hits_prob": goal_hits(None, trials, ref, palette, metres_per_pixel, cfg, probs * (inp == UNKNOWN))}
+
+
 # ---- aggregate -----------------------------------------------------------------------------------
 
 
@@ -275,6 +294,7 @@ def aggregate(records: list[dict], variants: tuple[str, ...]) -> dict:
         agg["goal_trials"] = len(hits)
         prob_hits = [h for row in rows for h in row.get("goal_hits_prob", {}).values()]
         agg["goal_hit_rate_prob"] = float(np.mean(prob_hits)) if prob_hits else None
+        agg["goal_trials_prob"] = len(prob_hits)  # the same trials, for a variant that has both
         agg["goal_hits_by_category"] = goal_hits_by_category(rows)
         agg["identical_region_pairs"] = sum(bool(row.get("identical_region")) for row in rows)
         secs = [row.get("seconds", 0.0) for row in rows]
@@ -336,7 +356,7 @@ def _load_completer(checkpoint: str, ds: Dataset, cfg: EvaluateConfig):
 
 
 def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_pixel: float, index, completers: dict,
-                  examples_dir) -> dict:
+                  examples_dir, oracle: LayoutOracle | None = None) -> dict:
     """Predict with every variant and score each prediction; writes example PNGs when asked."""
     t0 = time.perf_counter()
     inp = ds.read(pair, "input")
@@ -351,11 +371,20 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
               "variants": {}}
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
     completed = {}  # model -> (Completion, seconds it took)
+    oracle_beliefs: dict = {}
     for v in variants:
         tv = time.perf_counter()
         probs = None
         if v == "chance":
             rec = score_chance(inp, ref, ds.palette, metres_per_pixel, cfg)
+            rec["seconds"] = time.perf_counter() - tv
+            record["variants"][v] = rec
+            continue
+        if v in ORACLES:
+            if kind != "truth":
+                raise PlmdError(f"pair {pair['id']} has no true layout, which the layout oracles are scored against.")
+            oracle_beliefs = oracle_beliefs or oracle.beliefs(pair, ref)  # both oracles from one set of redraws
+            rec = score_oracle(oracle_beliefs[v], inp, ref, ds.palette, metres_per_pixel, cfg)
             rec["seconds"] = time.perf_counter() - tv
             record["variants"][v] = rec
             continue
@@ -451,6 +480,7 @@ def evaluate(
                         "train the baseline with plmd train --variant oneshot.")
     needs_nn = any(v.startswith("nn_") for v in variants)
     index = _retrieval_index(ds, cfg) if needs_nn else None
+    oracle = LayoutOracle(ds, cfg.oracle_furnishings, cfg.seed) if any(v in ORACLES for v in variants) else None
     config_doc = {"config": asdict(cfg), "variants": list(variants),
                   "checkpoint_files": {v: c.config.get("files") for v, c in completers.items()},
                   "metres_per_pixel_source": sources, "pairs": [p["id"] for p in pairs]}
@@ -487,7 +517,7 @@ def evaluate(
             if pair["id"] in done:
                 continue
             record = evaluate_pair(pair, ds, variants, cfg, scales[pair["id"]][0], index, completers,
-                                   examples_dir if pair["id"] in example_ids else None)
+                                   examples_dir if pair["id"] in example_ids else None, oracle)
             append_jsonl(records_path, record)
             done[pair["id"]] = record
             computed += 1
@@ -520,7 +550,7 @@ def evaluate(
         "records": records,
     }
     grid_path = out_dir / "grid.png"
-    drawn = tuple(v for v in variants if v != "chance")  # chance draws no map
+    drawn = tuple(v for v in variants if v not in GOAL_ONLY)
     rows = []
     for pid in example_ids:
         pair = next(p for p in pairs if p["id"] == pid)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from plmd_cli.report.cells import Cell, Source, mean_cell, rate_cell, time_cell, wilson
+from plmd_cli.report.oracle import ORACLES
 from plmd_cli.report.records import EvalRun, ModelId, NavRun, Records
 from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, AssistSpec, EvalNeed, ModelSpec, NavNeed, NavSpec, weights_key
 
@@ -233,7 +234,7 @@ class Context:
         if run is None or value is None:
             # Only a missing evaluation is planned: rerunning one that lacks a metric (an older
             # format) would resume it and change nothing.
-            if not planned or run is not None:
+            if not planned or run is not None or variant in ORACLES:  # the oracles are asked for by name
                 return Cell()
             if variant not in ("plmd", "oneshot") and self.evaluation("plmd", self.default_model) is not None:
                 return Cell()  # the default model's evaluation exists but predates this row (an older format)

@@ -444,3 +444,23 @@ def test_evaluations_with_different_sampling_settings_warn(root):
     shells = [j.shell() for j in make_plan(build_report("diffusion", CFG), CFG).jobs if j.kind == "evaluate"]
     assert shells == ["plmd evaluate --data data/h60 --checkpoint runs/ckpt-strdiffusion --split val "
                       "--out runs/eval-strdiffusion --steps 25"]  # planned to score like the default's
+
+
+def test_the_layout_oracles_fill_only_their_goal_column_and_are_never_planned(bare):
+    write_evaluations(bare / "runs")
+    row = "layout oracle: the unseen rooms known"
+    empty = cell(build_report("quality", CFG), row, "goal_hit_rate_prob")
+    assert empty.value is None and empty.need is None  # asked for by name: no plan guesses a command
+    doc = json.loads((bare / "runs/eval-plmd/evaluation.json").read_text())
+    doc["aggregate"] = {"chance": doc["aggregate"]["chance"],
+                        "layout_oracle": {"pairs": 40, "psnr": None, "goal_hit_rate": None, "goal_trials": 0,
+                                          "goal_hit_rate_prob": 0.68, "goal_trials_prob": 30}}
+    doc["variants"] = list(doc["aggregate"])
+    doc["provenance"] = {**doc["provenance"], "models": {}}
+    (bare / "runs/eval-oracles").mkdir()
+    (bare / "runs/eval-oracles/evaluation.json").write_text(json.dumps(doc))
+    report = build_report("quality", CFG)
+    c = cell(report, row, "goal_hit_rate_prob")
+    assert c.value == 0.68 and c.n == 30 and c.lo < 0.68 < c.hi
+    assert cell(report, row, "psnr").value is None
+    assert cell(report, "PLMD", "psnr").value == 8.22  # the model's rows still come from its own run

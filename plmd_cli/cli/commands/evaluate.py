@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
         split: Annotated[str, typer.Option("--split", help="Which split to score.")] = "val",
         variants: Annotated[
             Optional[str],
-            typer.Option("--variants", help="Comma list of plmd, plmd_mode (its posterior mode), oneshot, unknown, free, nn_top1, nn_top5_oracle, chance (default: all available)."),
+            typer.Option("--variants", help="Comma list of plmd, plmd_mode (its posterior mode), oneshot, unknown, free, nn_top1, nn_top5_oracle, chance, layout_oracle, walls_oracle (default: all available but the two layout oracles: goal hits from furniture redraws of the embedded houses with their rooms, or only their walls, known; ~20 s per house)."),
         ] = None,
         limit: Annotated[Optional[int], typer.Option("--limit", min=1, help="Score only the first N pairs.")] = None,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (default runs/eval-<dataset>-<split>).")] = None,
@@ -52,6 +52,7 @@ def register(app: typer.Typer) -> None:
         examples: Annotated[int, typer.Option("--examples", min=0, help="Pairs drawn in grid.png.")] = 4,
         precision: Annotated[str, typer.Option(help="Sampling precision: auto (bf16 where available) | fp32.")] = "auto",
         obstacle_threshold: Annotated[Optional[float], typer.Option("--obstacle-threshold", help="The posterior mode's and the oneshot baseline's map: obstacle or object where their summed probability is at least this (0.25: the IoU-optimal rule on training houses; default: each cell's most likely label).")] = None,
+        oracle_furnishings: Annotated[int, typer.Option("--oracle-furnishings", min=1, help="Furniture redraws per house behind the layout oracles' goal probabilities.")] = 32,
         views: Annotated[int, typer.Option("--views", help="The learned models' beliefs (posterior mode, goal probabilities, the oneshot map) averaged over 1, 2, 4 or 8 rotations and flips of the input (8: the shipped model's mode +0.17 dB, +0.015 mIoU on the held-out houses).")] = 1,
         noise: Annotated[str, typer.Option("--noise", help="per-pair: each pair's noise from (seed, pair id); shared: one draw for every pair (records before 2026-12-21).")] = "per-pair",
         seed: SeedOpt = 0,
@@ -87,6 +88,7 @@ def register(app: typer.Typer) -> None:
             examples=examples,
             obstacle_threshold=obstacle_threshold,
             views=views,
+            oracle_furnishings=oracle_furnishings,
         )
         cfg.resolved_variants()  # reject bad --variants before touching the data
         out_dir = out or Path("runs") / f"eval-{data.resolve().name}-{split}"

@@ -16,6 +16,8 @@ VARIANT_LABELS = {
     "nn_top5_oracle": "nearest neighbour, top-5 oracle",
     "oneshot": "one-shot per-cell classifier",
     "chance": "chance (random in-house cell)",
+    "layout_oracle": "layout oracle: the unseen rooms known",
+    "walls_oracle": "walls oracle: unseen walls known, not room types",
     "plmd": "PLMD",
     "plmd_mode": "PLMD, posterior mode",
 }
@@ -64,6 +66,8 @@ GOAL_ROWS = (
     ("oneshot", "goal_hit_rate_prob", "one-shot per-cell classifier, probabilities"),
     ("plmd", "goal_hit_rate", "PLMD, goal clusters of one sample"),
     ("plmd", "goal_hit_rate_prob", "PLMD, probabilities"),
+    ("walls_oracle", "goal_hit_rate_prob", "walls oracle: unseen walls known, not room types"),
+    ("layout_oracle", "goal_hit_rate_prob", "layout oracle: the unseen rooms known"),
 )
 
 
