@@ -259,6 +259,8 @@ class Completer:
             raise PlmdError(f"steps must lie in 1..{self.T} (the checkpoint's T), got {steps}.")
         crop_mode = crop or self.crop
         check_choice("crop", crop_mode, CROPS)
+        # A oneshot map is the argmax of its belief, so with several views it needs the belief.
+        want_probs = want_probs or (self.views > 1 and self.model.cfg.spec.oneshot)
         n = self.palette.n
         results: list = [None] * len(maps)
         jobs = []

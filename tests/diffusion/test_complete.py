@@ -266,6 +266,7 @@ def test_eight_views_make_a_oneshot_completion_equivariant(tmp_path):
         if views == 8:
             np.testing.assert_array_equal(view_of(a[0].labels, 1, True), b[0].labels)
             np.testing.assert_array_equal(a[0].labels, a[0].mode)  # a oneshot map is its mode
+            np.testing.assert_array_equal(completer.complete_labels(inp), a[0].labels)  # without asking for beliefs
     assert gaps[8] < 1e-5 < gaps[1]
 
 
@@ -296,3 +297,9 @@ def test_views_refuse_a_count_outside_the_group_and_an_image_head(tmp_path, tiny
     code, _, err = cli("complete", tmp_path / "in.png", "--out", tmp_path / "o.png", "--checkpoint",
                        tmp_path / "cat", "--views", "5")
     assert code == 1 and "--views must be one of 1, 2, 4, 8" in err and not (tmp_path / "o.png").exists()
+    code, _, err = cli("complete", tmp_path / "in.png", "--out", tmp_path / "o.png", "--checkpoint",
+                       tmp_path / "cat", "--views", "8")
+    assert code == 1 and "add --mode" in err
+    code, _, err = cli("complete", tmp_path / "in.png", "--out", tmp_path / "o.png", "--checkpoint",
+                       tmp_path / "cat", "--views", "8", "--mode", "--steps", "2")
+    assert code == 0, err

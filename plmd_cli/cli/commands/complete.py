@@ -36,7 +36,7 @@ def register(app: typer.Typer) -> None:
         layout: Annotated[Optional[str], typer.Option("--layout", help="Layout of .npy/.npz inputs: semexp16, poni17, poni23, tensor or a JSON file (default: detected).")] = None,
         mode: Annotated[bool, typer.Option("--mode", help="Write the posterior mode (each cell's most likely label under the first reverse step's belief; categorical and oneshot checkpoints) instead of a sample: the README's best-scoring PLMD map.")] = False,
         obstacle_threshold: Annotated[Optional[float], typer.Option("--obstacle-threshold", help="With --mode: obstacle or object where their summed probability is at least this (0.25 gives the shipped model's best obstacle IoU on training houses; default: the most likely label).")] = None,
-        views: Annotated[int, typer.Option("--views", help="Read the mode and the goal probabilities from the belief averaged over 1, 2, 4 or 8 rotations and flips of the input (categorical and oneshot checkpoints; a sample stays one chain).")] = 1,
+        views: Annotated[int, typer.Option("--views", help="With --mode, or a oneshot checkpoint: read the map from the belief averaged over 1, 2, 4 or 8 rotations and flips of the input (8: +0.17 dB for the shipped model's mode on held-out houses; a sample stays one chain).")] = 1,
         precision: Annotated[str, typer.Option(help="auto (bf16 where the CPU/GPU has it, fastest) | fp32 (the same bytes on every machine).")] = "auto",
         seed: SeedOpt = 0,
         json_output: JsonOpt = False,
@@ -58,6 +58,9 @@ def register(app: typer.Typer) -> None:
         completer = Completer.load(checkpoint, device=device, batch_size=batch_size, crop=crop, crop_margin=margin,
                                    precision=precision, obstacle_threshold=obstacle_threshold, views=views)
         pal = completer.palette
+        if views > 1 and not mode and not completer.model.cfg.spec.oneshot:
+            raise PlmdError("--views averages the belief the posterior mode is read from; add --mode (a sample is "
+                            "one chain in the input's own view).")
         if mode and not (completer.model.cfg.categorical or completer.model.cfg.spec.oneshot):
             raise PlmdError(f"--mode needs a checkpoint with a categorical head or a oneshot one; {checkpoint} has an "
                             "image head (draw --samples K for a per-cell vote instead).")
