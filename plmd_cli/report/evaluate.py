@@ -20,10 +20,11 @@ when the dataset has it, else the explored `target`), and one prediction per var
 - nn_top5_oracle  of the 5 nearest TRAIN targets, the one with the best unknown-region PSNR
                   (an upper bound for retrieval, as in the paper's memorization check, Table 5)
 - chance          goal finding only: the hit rate of a uniformly random cell of the house
-- layout_oracle   goal finding only, on datasets of the embedded houses, asked for by name: the
-  walls_oracle    goal picked from the share of K furniture redraws of the house (rooms kept; or
-                  with the room types shuffled) that put the goal on a cell (report/oracle.py):
-                  how many hidden goals a model could find if it knew the unseen rooms / walls
+- layout_oracle   on datasets of the embedded houses, asked for by name: K furniture redraws of
+  walls_oracle    the house with its rooms kept (or with the room types shuffled), cropped like
+                  the pair (report/oracle.py); the map is each cell's most frequent label over
+                  the redraws, the goal probabilities the share of redraws with the category
+                  there: how good a completion could be if it knew the unseen rooms / walls
 
 Scored region: cells unknown in the input that the reference knows (a cell the reference never
 saw cannot be judged). Metrics: see report/metrics.py. Goal hit rate: for each goal category
@@ -77,8 +78,7 @@ from plmd_cli.report.metrics import (
 LEARNED = ("plmd", "oneshot")  # variants that need a checkpoint of their own
 MODE = "plmd_mode"  # the plmd checkpoint's posterior mode (categorical head)
 BASELINES = ("unknown", "free", "nn_top1", "nn_top5_oracle")
-GOAL_ONLY = ("chance",) + ORACLES  # variants that draw no map, only pick goals
-ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + GOAL_ONLY
+ALL_VARIANTS = LEARNED + (MODE,) + BASELINES + ("chance",) + ORACLES
 METRIC_KEYS = ("psnr", "psnr_full", "obstacle_iou", "semantic_miou", "boundary_f1", "accuracy", "accuracy_all")
 NOISES = ("per-pair", "shared")
 OBJECTNAV_GOALS = ("chair", "bed", "plant", "toilet", "tv_monitor", "sofa")
@@ -269,14 +269,6 @@ def score_chance(inp, ref, palette, metres_per_pixel, cfg) -> dict:
         "goal_hits": {name: chance_goal_hit(ref, lab, metres_per_pixel, cfg.hit_radius_m) for name, lab in trials.items()}}
 
 
-def score_oracle(probs, inp, ref, palette, metres_per_pixel, cfg) -> dict:
-    """An oracle's row: no map, its probability goal hits over the unknown cells."""
-    trials = goal_trials(inp, ref, palette, cfg.goals)
-    return {k: None for k in METRIC_KEYS} | {
-        "identical_region": False, "goal_hits": {},
-        "goal_hits_prob": goal_hits(None, trials, ref, palette, metres_per_pixel, cfg, probs * (inp == UNKNOWN))}
-
-
 # ---- aggregate -----------------------------------------------------------------------------------
 
 
@@ -371,7 +363,7 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
               "variants": {}}
     near = index.nearest(inp, cfg.retrieval_k) if index is not None else []
     completed = {}  # model -> (Completion, seconds it took)
-    oracle_beliefs: dict = {}
+    oracle_shares: dict = {}
     for v in variants:
         tv = time.perf_counter()
         probs = None
@@ -380,15 +372,13 @@ def evaluate_pair(pair, ds: Dataset, variants, cfg: EvaluateConfig, metres_per_p
             rec["seconds"] = time.perf_counter() - tv
             record["variants"][v] = rec
             continue
-        if v in ORACLES:
+        if v in ORACLES:  # the mode of the redraws, and their category shares as goal probabilities
             if kind != "truth":
                 raise PlmdError(f"pair {pair['id']} has no true layout, which the layout oracles are scored against.")
-            oracle_beliefs = oracle_beliefs or oracle.beliefs(pair, ref)  # both oracles from one set of redraws
-            rec = score_oracle(oracle_beliefs[v], inp, ref, ds.palette, metres_per_pixel, cfg)
-            rec["seconds"] = time.perf_counter() - tv
-            record["variants"][v] = rec
-            continue
-        if v == "unknown":
+            oracle_shares = oracle_shares or oracle.shares(pair, ref)  # both oracles from one set of redraws
+            pred = paste_unknown(inp, oracle_shares[v].argmax(0))
+            probs = oracle_shares[v][CATEGORY_BASE : CATEGORY_BASE + ds.palette.n] * (inp == UNKNOWN)
+        elif v == "unknown":
             pred = inp.copy()
         elif v == "free":
             pred = paste_unknown(inp, np.full_like(inp, FREE))
@@ -550,7 +540,7 @@ def evaluate(
         "records": records,
     }
     grid_path = out_dir / "grid.png"
-    drawn = tuple(v for v in variants if v not in GOAL_ONLY)
+    drawn = tuple(v for v in variants if v != "chance")  # chance draws no map
     rows = []
     for pid in example_ids:
         pair = next(p for p in pairs if p["id"] == pid)

@@ -4,8 +4,8 @@ The embedded world draws a house's rooms first and its furniture after them (wor
 world/furnish.py), so a house's furniture can be redrawn with its rooms kept. An oracle redraws
 each house's furniture K times, renders every true top-down map and crops it exactly like each
 pair (data.pairs.crop_like_pair); its belief about a pair's cell is the share of the K maps that
-put a category there. Its goal is picked as evaluate picks a learned model's (the disc of most
-goal probability), on the same trials:
+put each label there. Evaluate scores its mode (each cell's most frequent label) as it scores a
+learned model's, and picks its goal as it picks theirs (the disc of most goal probability):
 
 - `layout_oracle` knows the unseen rooms exactly (walls, doors, room types) and the placement
   rules, but not where this house's furniture went: a ceiling in practice for a model that has to
@@ -15,7 +15,9 @@ goal probability), on the same trials:
   every unseen wall and door, but not which room is the bedroom.
 
 benchmarks/goal_ceiling.py adds a third (the seen rooms' types kept) and draws trials. Measured on
-the 12 held-out houses (32 redraws): 0.684 and 0.306 (the shipped nets 0.164 / 0.190, chance 0.086).
+the 12 held-out houses (32 redraws): goal hits 0.684 and 0.306 (the shipped nets 0.164 / 0.190,
+chance 0.086); the maps' obstacle IoU 0.54 and 0.36 (the shipped model's mode 0.35): furniture is
+most of the obstacle cells, and the walls oracle's mean map keeps little of it.
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ class HouseRedraws:
 
 
 class LayoutOracle:
-    """Per-pair beliefs of the oracles for a dataset collected from the embedded houses. Keeps the
+    """Per-pair label shares of the oracles for a dataset collected from the embedded houses. Keeps the
     redraws of the last house asked for (pairs of one house come together in a split)."""
 
     def __init__(self, ds: Dataset, furnishings: int = 32, seed: int = 0):
@@ -107,9 +109,10 @@ class LayoutOracle:
             self._finals[unit] = read_label_map(self.ds.root / "episodes" / unit / "final.png", self.ds.palette)
         return self._finals[unit]
 
-    def beliefs(self, rec: dict, truth: np.ndarray) -> dict[str, np.ndarray]:
-        """{oracle: per-category probabilities (n, H, W)} on the pair's crop; refuses a pair whose
-        house, redrawn by generate_house(seed), does not reproduce its stored true map."""
+    def shares(self, rec: dict, truth: np.ndarray) -> dict[str, np.ndarray]:
+        """{oracle: the share of its redraws holding each label (L, H, W)} on the pair's crop;
+        refuses a pair whose house, redrawn by generate_house(seed), does not reproduce its stored
+        true map."""
         house = self.house(rec["scene"])
         crops = crop_like_pair(self.ds, rec, [house.own, *house.redrawn, *house.shuffled], self.final_map(rec))
         if not np.array_equal(crops[0], truth):
@@ -117,7 +120,7 @@ class LayoutOracle:
                             "layout oracles need houses made by generate_house(seed) with its default options.")
         k = self.furnishings
         maps = np.stack(crops[1:])
-        cats = CATEGORY_BASE + np.arange(self.ds.palette.n)
-        onehot = maps[:, None] == cats[None, :, None, None]  # (2K, n, H, W)
+        labels = np.arange(CATEGORY_BASE + self.ds.palette.n)
+        onehot = maps[:, None] == labels[None, :, None, None]  # (2K, L, H, W)
         return {"layout_oracle": onehot[:k].mean(0, dtype=np.float32),
                 "walls_oracle": onehot[k:].mean(0, dtype=np.float32)}

@@ -446,7 +446,7 @@ def test_evaluations_with_different_sampling_settings_warn(root):
                       "--out runs/eval-strdiffusion --steps 25"]  # planned to score like the default's
 
 
-def test_the_layout_oracles_fill_only_their_goal_column_and_are_never_planned(bare):
+def test_the_layout_oracles_come_from_their_own_run_and_are_never_planned(bare):
     write_evaluations(bare / "runs")
     row = "layout oracle: the unseen rooms known"
     empty = cell(build_report("quality", CFG), row, "goal_hit_rate_prob")
