@@ -53,21 +53,17 @@ def main() -> None:
     args = ap.parse_args()
 
     from mode_confusion import draw_trials
-    from plmd_cli.core.errors import PlmdError
     from plmd_cli.data.pairs import crop_like_pair
     from plmd_cli.data.store import open_dataset
-    from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb, read_label_map
+    from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb
     from plmd_cli.report.evaluate import EvaluateConfig, goal_hits, goal_trials
-    from plmd_cli.report.oracle import HouseRedraws, house_seed
+    from plmd_cli.report.oracle import LayoutOracle, house_seed
 
     ds = open_dataset(args.data)
-    collect = ds.meta.get("config") or {}
-    if collect.get("scene_dir") is not None:
-        raise SystemExit(f"{args.data} was collected from scene files, not the embedded procedural houses: "
-                         "the oracle redraws the furniture of procedural houses only.")
+    oracle = LayoutOracle(ds, args.furnishings, args.seed)  # refuses datasets not of the embedded houses
     cfg = EvaluateConfig(data=args.data)
     pal = ds.palette
-    n_cat = pal.n
+    cats = CATEGORY_BASE + np.arange(pal.n)
     by_house: dict[str, list[dict]] = defaultdict(list)
     for rec in ds.split(args.split):
         by_house[rec["scene"]].append(rec)
@@ -76,37 +72,27 @@ def main() -> None:
     by_category: dict[str, dict[str, list[bool]]] = defaultdict(lambda: defaultdict(list))
     drawn, trial, start = {}, 0, time.time()
     for h, name in enumerate(houses):
-        seed = house_seed(name)
-        house = HouseRedraws(seed, pal, args.furnishings, args.seed)
-        own, rooms, redrawn, shuffled = house.own, house.rooms, house.redrawn, house.shuffled
-        n_k = args.furnishings
+        seed, house = house_seed(name), oracle.house(name)
         by_unseen: dict[tuple, list[np.ndarray]] = {}  # unseen rooms -> K redraws with their types shuffled
-        finals: dict[str, np.ndarray] = {}
         for rec in by_house[name]:
-            unit = rec["id"].split("_t")[0]
-            if unit not in finals:
-                finals[unit] = read_label_map(ds.root / "episodes" / unit / "final.png", pal)
-            crops = crop_like_pair(ds, rec, [own, rooms, *redrawn, *shuffled], finals[unit])
             inp, truth = ds.read(rec, "input"), ds.read(rec, "truth")
-            if not np.array_equal(crops[0], truth):
-                raise PlmdError(f"{name}: the redrawn house does not reproduce pair {rec['id']}'s truth; "
-                                "the oracle needs houses made by generate_house(seed) with its default options.")
-            seen = set(np.unique(crops[1][inp != UNKNOWN]).tolist()) - {0}
+            shares = oracle.shares(rec, truth)  # checks that the house reproduces the pair's truth
+            final = oracle.final_map(rec)
+            rooms, = crop_like_pair(ds, rec, [house.rooms], final)
+            seen = set(np.unique(rooms[inp != UNKNOWN]).tolist()) - {0}
             unseen = tuple(i for i in range(house.room_count) if i + 1 not in seen)
             if unseen not in by_unseen:
                 by_unseen[unseen] = [house.redraw(np.random.default_rng([args.seed, seed, k, 1, *unseen]), unseen)
-                                     for k in range(n_k)]
-            # (3K, H, W): K redrawn, K with every room type shuffled, K with the unseen rooms' shuffled
-            maps = np.stack(crops[2:] + crop_like_pair(ds, rec, by_unseen[unseen], finals[unit]))
+                                     for k in range(args.furnishings)]
+            seen_maps = np.stack(crop_like_pair(ds, rec, by_unseen[unseen], final))
             unknown = inp == UNKNOWN
-            onehot = np.stack([maps == CATEGORY_BASE + c for c in range(n_cat)], axis=1)  # (K, n, H, W)
             trials = goal_trials(inp, truth, pal, cfg.goals)
             if not trials:
                 continue
             mpp = ds.metres_per_pixel(rec)[0]
-            truth_p = np.stack([truth == CATEGORY_BASE + c for c in range(n_cat)]).astype(np.float32)
-            readouts = {"oracle": onehot[:n_k].mean(0), "walls": onehot[n_k : 2 * n_k].mean(0),
-                        "walls_seen": onehot[2 * n_k :].mean(0), "truth": truth_p}
+            readouts = {"oracle": shares["layout_oracle"][cats], "walls": shares["walls_oracle"][cats],
+                        "walls_seen": (seen_maps[:, None] == cats[None, :, None, None]).mean(0, dtype=np.float32),
+                        "truth": (truth[None] == cats[:, None, None]).astype(np.float32)}
             for key, probs in readouts.items():
                 got = goal_hits(None, trials, truth, pal, mpp, cfg, probs * unknown)
                 hits[key] += got.values()
@@ -132,4 +118,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from plmd_cli.core.errors import PlmdError
+
+    try:
+        main()
+    except PlmdError as err:  # a dataset the oracle cannot redraw: one sentence, not a traceback
+        raise SystemExit(str(err)) from None

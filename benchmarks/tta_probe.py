@@ -37,7 +37,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
 
     from plmd_cli.data.store import open_dataset
-    from plmd_cli.diffusion.complete import DIHEDRAL_VIEWS, Completer, decide_mode, map_seed, unview, view_of
+    from plmd_cli.diffusion.complete import DIHEDRAL_VIEWS, Completer, decide_mode, map_seed
     from plmd_cli.labelmap import CATEGORY_BASE, UNKNOWN, labels_to_rgb
     from plmd_cli.report.evaluate import EvaluateConfig, aggregate, score_prediction
     from oneshot_probe import keep_observed  # benchmarks/ is on sys.path when this file runs
@@ -58,8 +58,7 @@ def main() -> None:
         seeds = [map_seed(cfg.pair_seed(p["id"]), 0) for p in chunk]
         beliefs = {}
         for ck, comp in zip(names, completers):
-            per_view = [unview(comp.first_step_beliefs(view_of(inp, k, f), seeds), k, f)
-                        for k, f in DIHEDRAL_VIEWS[: max(counts)]]
+            per_view = comp.view_beliefs(inp, seeds, DIHEDRAL_VIEWS[: max(counts)])
             for v in counts:
                 beliefs[f"{ck.rstrip('/').split('/')[-1]}@{v}"] = np.mean(per_view[:v], axis=0)
         for b, pair in enumerate(chunk):

@@ -332,10 +332,14 @@ class Completer:
     def _view_mean(self, small: np.ndarray, first_view: np.ndarray, seeds: list[int], steps) -> np.ndarray:
         """The belief (B, L, R, R) averaged over self.views dihedral views; `first_view` is the
         input's own view's (from the chain run already made, with the same seeds)."""
-        total = first_view.copy()
-        for turns, flip in DIHEDRAL_VIEWS[1 : self.views]:
-            total += unview(self.first_step_beliefs(view_of(small, turns, flip), seeds, steps), turns, flip)
-        return total / self.views
+        others = self.view_beliefs(small, seeds, DIHEDRAL_VIEWS[1 : self.views], steps)
+        return (first_view + sum(others)) / self.views
+
+    def view_beliefs(self, small: np.ndarray, seeds: list[int], views, steps: int | None = None) -> list[np.ndarray]:
+        """first_step_beliefs of each (quarter turns, flip) view of the grids, turned back to the
+        input's frame: what `views` averages (benchmarks/tta_probe.py scores several counts)."""
+        return [unview(self.first_step_beliefs(view_of(small, turns, flip), seeds, steps), turns, flip)
+                for turns, flip in views]
 
     def first_step_beliefs(self, small: np.ndarray, seeds: list[int], steps: int | None = None) -> np.ndarray:
         """(B, R, R) label grids at model resolution -> the belief over every label (B, L, R, R) that
