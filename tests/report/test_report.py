@@ -389,9 +389,39 @@ def test_cli_plot_draws_figure_5(root, cli):
     assert (root / "fig5.png").read_bytes() == first  # deterministic
 
 
+def _colour_pixels(img: np.ndarray, colour) -> int:
+    return int((np.abs(img.astype(int) - colour).sum(axis=2) < 10).sum())
+
+
+def test_cli_plot_draws_quality_bars_and_goal_heat_map(root, cli):
+    report = build_report("quality", ReportConfig(runs="runs", checkpoint="ckpt/plmd"))
+    plmd_rows = [r for r in report.tables[0].rows if r.labels[0].startswith("PLMD")
+                 and not r.cells["psnr"].missing]
+    code, _, _ = cli("report", "quality", "--checkpoint", "ckpt/plmd", "--plot", "q.png", "--out", "q.md", "-f", "markdown")
+    assert code == 0
+    img = np.asarray(Image.open(root / "q.png").convert("RGB"))
+    assert img.shape[1] > 1000
+    assert plmd_rows and _colour_pixels(img, (31, 119, 180)) > 100  # PLMD's bars are drawn in blue
+    assert _colour_pixels(img, (150, 150, 150)) > 100  # and the baselines' in grey
+    # a table with every value at zero draws no bar at all
+    from plmd_cli.report.cells import Cell
+    from plmd_cli.report.plot import quality_figure
+
+    table = report.tables[0]
+    for r in table.rows:
+        r.cells.update({k: Cell(value=0.0) for k in r.cells if not r.cells[k].missing})
+    assert _colour_pixels(quality_figure(table), (31, 119, 180)) == 0
+
+    code, _, _ = cli("report", "all", "--checkpoint", "ckpt/plmd", "--plot", "fig.png", "--out", "all.md", "-f", "markdown")
+    assert code == 0
+    assert {p.name for p in root.glob("fig-*.png")} == {"fig-frequency.png", "fig-quality.png", "fig-goals.png"}
+    heat = np.asarray(Image.open(root / "fig-goals.png").convert("RGB"))
+    assert (heat != 255).any(axis=2).mean() > 0.05  # cells are filled, not only text
+
+
 def test_cli_bad_input_is_one_sentence_and_exit_1(root, cli):
     for args, text in ((("report", "nope"), "unknown table 'nope'"),
-                       (("report", "main", "--plot", "x.png"), "only the frequency table"),
+                       (("report", "main", "--plot", "x.png"), "--plot draws the frequency, quality, goals tables"),
                        (("report", "main", "--format", "docx"), "--format must be one of"),
                        (("report", "main", "--runs", "missing"), "not a folder of run records"),
                        (("report", "main", "--plan", "--run"), "not both"),

@@ -61,7 +61,7 @@ def register(app: typer.Typer) -> None:
         runs: Annotated[Path, typer.Option("--runs", help="Folder of run records (searched at any depth).")] = Path("runs"),
         fmt: Annotated[str, typer.Option("--format", "-f", help=FORMAT_HELP)] = "rich",
         out: Annotated[Optional[Path], typer.Option("--out", help="Write the table (or the plan) to this file instead of stdout.")] = None,
-        plot: Annotated[Optional[Path], typer.Option("--plot", help="frequency: also draw Figure 5 (SR / SPL per schedule) as a PNG.")] = None,
+        plot: Annotated[Optional[Path], typer.Option("--plot", help="Also draw the table as a PNG: frequency (Figure 5), quality (bars per metric), goals (a heat map); with all, one PNG per figure, named PATH-<table>.")] = None,
         plan: Annotated[bool, typer.Option("--plan", help="Print the plmd commands that would fill the missing cells.")] = False,
         run: Annotated[bool, typer.Option("--run", help="Run those commands (resumable), then print the table.")] = False,
         episodes: Annotated[int, typer.Option("--episodes", min=1, help="Episodes per planned navigation run.")] = 50,
@@ -90,8 +90,11 @@ def register(app: typer.Typer) -> None:
                            strategies=_strategies(strategy), task=task.lower() if task else None, seed=seed)
         kinds = _kinds(only)
         report = build_report(table, cfg)
-        if plot is not None and not any(t.name == "frequency" for t in report.tables):
-            raise PlmdError("--plot draws Figure 5, which only the frequency table (or all) has.")
+        if plot is not None:
+            from plmd_cli.report.plot import FIGURES
+
+            if not any(t.name in FIGURES for t in report.tables):
+                raise PlmdError(f"--plot draws the {', '.join(FIGURES)} tables (or all), not {table}.")
 
         if plan or run:
             planner = make_plan(report, cfg, set(COMMAND_MODULES), kinds)
@@ -121,7 +124,7 @@ def register(app: typer.Typer) -> None:
         else:
             _write(render(report.tables, fmt, record_warnings, report.notes), out)
         if plot is not None:
-            from plmd_cli.report.plot import write_frequency_plot
+            from plmd_cli.report.plot import write_plots
 
-            write_frequency_plot(next(t for t in report.tables if t.name == "frequency"), plot)
-            console.print(f"wrote {plot}")
+            for path in write_plots(report.tables, plot):
+                console.print(f"wrote {path}")
