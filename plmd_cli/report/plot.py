@@ -90,24 +90,30 @@ def _row_colour(label: str) -> tuple[int, int, int]:
     return PLMD_COLOUR if label.startswith("PLMD") else ORACLE_COLOUR if "oracle:" in label else OTHER_COLOUR
 
 
-def quality_figure(table: Table) -> np.ndarray:
-    """One panel per headline metric (QUALITY_METRICS present in the table), a bar per method that
-    has a value there; PLMD's rows blue, the layout oracles green, the baselines grey."""
+def _row_canvas(title: str, rows, body_w: int):
+    """A white image with the title and one labelled line per row: (image, draw, font, x where the
+    body starts, y of the first row)."""
     from PIL import Image, ImageDraw, ImageFont
 
     font = ImageFont.load_default()
-    columns = [c for key in QUALITY_METRICS for c in table.columns if c.key == key]
-    rows = [r for r in table.rows if any(not r.cells.get(c.key, MISSING).missing for c in columns)]
     label_w = CHAR_W * max((len(r.labels[0]) for r in rows), default=10) + 12
-    width = label_w + len(columns) * (BAR_W + PAD) + PAD
     top = PAD + 10
-    img = Image.new("RGB", (width, top + max(len(rows), 1) * ROW_H + PAD // 2), (255, 255, 255))
+    img = Image.new("RGB", (label_w + body_w + PAD, top + max(len(rows), 1) * ROW_H + PAD // 2), (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    draw.text((PAD // 2, 12), table.title, fill=INK, font=font)
+    draw.text((PAD // 2, 12), title, fill=INK, font=font)
     for i, r in enumerate(rows):
         draw.text((PAD // 2, top + i * ROW_H + 3), r.labels[0], fill=INK, font=font)
+    return img, draw, font, label_w, top
+
+
+def quality_figure(table: Table) -> np.ndarray:
+    """One panel per headline metric (QUALITY_METRICS present in the table), a bar per method that
+    has a value there; PLMD's rows blue, the layout oracles green, the baselines grey."""
+    columns = [c for key in QUALITY_METRICS for c in table.columns if c.key == key]
+    rows = [r for r in table.rows if any(not r.cells.get(c.key, MISSING).missing for c in columns)]
+    img, draw, font, label_w, top = _row_canvas(table.title, rows, len(columns) * (BAR_W + PAD))
     for k, col in enumerate(columns):
-        x0 = label_w + PAD // 2 + k * (BAR_W + PAD)
+        x0 = label_w + k * (BAR_W + PAD)
         cells = [r.cells.get(col.key, MISSING) for r in rows]
         hi = max((v for c in cells for v in (c.value, c.hi) if v is not None and math.isfinite(v)), default=1.0)
         scale = BAR_W / (hi * 1.05 if hi > 0 else 1.0)
@@ -136,23 +142,14 @@ def _heat(value: float) -> tuple[int, int, int]:
 def goals_figure(table: Table) -> np.ndarray:
     """Methods by goal categories; each cell's colour is its hit rate (white 0, blue 1), its number
     the rate; a column's header gives the category and its goal trials."""
-    from PIL import Image, ImageDraw, ImageFont
-
-    font = ImageFont.load_default()
     rows = [r for r in table.rows if any(not c.missing for c in r.cells.values())]
     cell_w = 80
-    label_w = CHAR_W * max((len(r.labels[0]) for r in rows), default=10) + 12
-    width = label_w + len(table.columns) * cell_w + PAD
-    top = PAD + 10
-    img = Image.new("RGB", (width, top + max(len(rows), 1) * ROW_H + PAD // 2), (255, 255, 255))
-    draw = ImageDraw.Draw(img)
-    draw.text((PAD // 2, 12), table.title, fill=INK, font=font)
+    img, draw, font, label_w, top = _row_canvas(table.title, rows, len(table.columns) * cell_w)
     for k, col in enumerate(table.columns):
         n = next((c.n for r in rows if (c := r.cells.get(col.key, MISSING)).n), None)
         draw.text((label_w + k * cell_w + 4, top - 16), f"{col.label} ({n})" if n else col.label, fill=INK, font=font)
     for i, r in enumerate(rows):
         y = top + i * ROW_H
-        draw.text((PAD // 2, y + 3), r.labels[0], fill=INK, font=font)
         for k, col in enumerate(table.columns):
             c: Cell = r.cells.get(col.key, MISSING)
             x = label_w + k * cell_w
