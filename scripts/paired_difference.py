@@ -6,7 +6,9 @@ the pairs both scored, with a 95 % bootstrap interval that resamples houses; pri
 Why houses: the val pairs of one house share its layout, so they are not independent; resampling
 pairs would make the interval too narrow. A per-goal metric (goal_hits, goal_hits_prob) is paired
 per goal trial: its mean difference is the difference of the two hit rates. Reads each run's
-pairs.jsonl (or the records of its evaluation.json, as committed under results/).
+pairs.jsonl (or the records of its evaluation.json, as committed under results/), or the per-pair
+records of a `benchmarks/tta_probe.py --out` file (variants named CHECKPOINT@VIEWS); RUN_A+RUN_B
+pools the pairs of several runs of different houses (give both sides' parts in the same order).
 """
 
 from __future__ import annotations
@@ -19,8 +21,14 @@ import numpy as np
 
 
 def records(run: str) -> dict[str, dict]:
+    if "+" in run:  # several record sets of different houses, scored as one; pair ids repeat across
+        # datasets (h0000_... is each collect's first house), so each part keeps its own namespace
+        return {f"{i}:{k}": v | {"scene": f"{i}:{v.get('scene')}"} for i, part in enumerate(run.split("+"))
+                for k, v in records(part).items()}
     folder = Path(run)
-    if (folder / "pairs.jsonl").is_file():
+    if folder.is_file():  # a benchmarks/tta_probe.py --out file: the same per-pair records
+        rows = json.loads(folder.read_text())["pairs_records"]
+    elif (folder / "pairs.jsonl").is_file():
         rows = [json.loads(line) for line in (folder / "pairs.jsonl").read_text().splitlines() if line.strip()]
     else:
         rows = json.loads((folder / "evaluation.json").read_text())["records"]
