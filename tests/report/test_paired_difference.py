@@ -47,3 +47,18 @@ def test_goal_hits_are_paired_per_trial_over_the_goals_both_runs_scored(tmp_path
     got = _diff(folder, "model", folder, "free", "--metric", "goal_hits_prob")
     assert got["unit"] == "goal trials" and got["pairs"] == 3
     assert abs(got["mean_difference"] - 1 / 3) < 1e-4 and got["a_better_pairs"] == 1 and got["a_worse_pairs"] == 0
+
+
+def test_tta_probe_files_are_read_and_runs_of_different_houses_pool(tmp_path):
+    """A benchmarks/tta_probe.py --out file holds the same per-pair records; "A+B" pools two record
+    sets whose pair ids and house names repeat (each collect names its first house h0000)."""
+    def probe(path: Path, gain: float) -> Path:
+        rows = [{"id": f"h000{i}_e00", "scene": f"house-00000{i}",
+                 "variants": {"new@1": {"psnr": 10.0 + gain}, "old@1": {"psnr": 10.0}}} for i in range(3)]
+        path.write_text(json.dumps({"aggregates": {}, "pairs_records": rows}))
+        return path
+
+    a, b = probe(tmp_path / "a.json", 1.0), probe(tmp_path / "b.json", 3.0)
+    assert _diff(a, "new@1", a, "old@1")["mean_difference"] == 1.0
+    pooled = _diff(f"{a}+{b}", "new@1", f"{a}+{b}", "old@1")
+    assert pooled["pairs"] == 6 and pooled["houses"] == 6 and pooled["mean_difference"] == 2.0
