@@ -87,7 +87,10 @@ def frequency_figure(table: Table) -> np.ndarray:
 
 
 def _row_colour(label: str) -> tuple[int, int, int]:
-    return PLMD_COLOUR if label.startswith("PLMD") else ORACLE_COLOUR if "oracle:" in label else OTHER_COLOUR
+    """A row's colour from its label (tables/maps.py names the rows): PLMD's, the layout oracles', the rest."""
+    from plmd_cli.report.tables.maps import ORACLE_LABELS
+
+    return PLMD_COLOUR if label.startswith("PLMD") else ORACLE_COLOUR if label in ORACLE_LABELS else OTHER_COLOUR
 
 
 def _row_canvas(title: str, rows, body_w: int):

@@ -415,8 +415,13 @@ def test_cli_plot_draws_quality_bars_and_goal_heat_map(root, cli):
     code, _, _ = cli("report", "all", "--checkpoint", "ckpt/plmd", "--plot", "fig.png", "--out", "all.md", "-f", "markdown")
     assert code == 0
     assert {p.name for p in root.glob("fig-*.png")} == {"fig-frequency.png", "fig-quality.png", "fig-goals.png"}
+    # every goal-table cell with a rate is a block of its heat colour
+    from plmd_cli.report.plot import _heat
+
     heat = np.asarray(Image.open(root / "fig-goals.png").convert("RGB"))
-    assert (heat != 255).any(axis=2).mean() > 0.05  # cells are filled, not only text
+    goals = build_report("goals", ReportConfig(runs="runs", checkpoint="ckpt/plmd")).tables[0]
+    rates = {c.value for r in goals.rows for c in r.cells.values() if not c.missing and 0.05 < c.value < 0.95}
+    assert rates and all(_colour_pixels(heat, _heat(v)) > 100 for v in rates)
 
 
 def test_cli_bad_input_is_one_sentence_and_exit_1(root, cli):

@@ -21,6 +21,7 @@ VARIANT_LABELS = {
     "plmd": "PLMD",
     "plmd_mode": "PLMD, posterior mode",
 }
+ORACLE_LABELS = frozenset(VARIANT_LABELS[v] for v in ("layout_oracle", "walls_oracle"))  # report/oracle.ORACLES
 
 
 def memorization(ctx: Context) -> Table:
@@ -66,8 +67,8 @@ GOAL_ROWS = (
     ("oneshot", "goal_hit_rate_prob", "one-shot per-cell classifier, probabilities"),
     ("plmd", "goal_hit_rate", "PLMD, goal clusters of one sample"),
     ("plmd", "goal_hit_rate_prob", "PLMD, probabilities"),
-    ("walls_oracle", "goal_hit_rate_prob", "walls oracle: unseen walls known, not room types"),
-    ("layout_oracle", "goal_hit_rate_prob", "layout oracle: the unseen rooms known"),
+    ("walls_oracle", "goal_hit_rate_prob", VARIANT_LABELS["walls_oracle"]),
+    ("layout_oracle", "goal_hit_rate_prob", VARIANT_LABELS["layout_oracle"]),
 )
 
 
