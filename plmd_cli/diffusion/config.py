@@ -6,10 +6,10 @@ checkpoint's config.json holds `ModelConfig.to_dict()`, from which the model is 
 
 from __future__ import annotations
 
-import os
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
+from plmd_cli.core import resources
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.data.store import SUPERVISIONS
 
@@ -280,9 +280,7 @@ DEFAULT_CHECKPOINT = "plmd-deep-h420"
 
 
 def default_checkpoint_dir() -> Path:
-    """The checkpoint folder used when none is named: $PLMD_CHECKPOINT, else the shipped default in
-    the repository's checkpoints/ folder (next to the plmd_cli package)."""
-    env = os.environ.get("PLMD_CHECKPOINT")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[2] / "checkpoints" / DEFAULT_CHECKPOINT
+    """The checkpoint folder used when none is named: $PLMD_CHECKPOINT, else ./checkpoints/<default>
+    in the working directory, else the copy installed with plmd (the order is documented in
+    plmd_cli.core.resources). PlmdError, naming the places tried, when there is none."""
+    return resources.default_checkpoint(DEFAULT_CHECKPOINT)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plmd_cli.core import resources
 from plmd_cli.core.errors import PlmdError
 
 # Label-grid values shared by every module. Category k of a palette is CATEGORY_BASE + k.
@@ -35,11 +36,9 @@ def normalise_name(name: str) -> str:
 
 
 def palette_dirs() -> list[Path]:
-    dirs = []
-    if env := os.environ.get("PLMD_PALETTE_DIR"):
-        dirs.append(Path(env))
-    dirs.append(Path(__file__).resolve().parents[2] / "palettes")
-    return dirs
+    """Where palette names are looked up, in order: $PLMD_PALETTE_DIR, ./palettes, the installed
+    palettes (plmd_cli.core.resources documents the whole lookup order)."""
+    return resources.palette_dirs()
 
 
 @dataclass(frozen=True)
@@ -222,26 +221,32 @@ def list_palettes() -> list[str]:
     return sorted(names)
 
 
-@lru_cache(maxsize=32)
-def _load_cached(key: str) -> Palette:
+def _palette_path(key: str) -> Path:
+    """The file a palette argument names: a path, else NAME.json in the first palette folder that has it."""
     path = Path(key)
-    if key.endswith(".json") or path.exists():
-        return _read_palette_file(path)
+    if key.endswith(".json") or path.is_file():
+        return path
     for d in palette_dirs():
         candidate = d / f"{key}.json"
-        if candidate.exists():
-            return _read_palette_file(candidate)
+        if candidate.is_file():
+            return candidate
     raise PlmdError(
         f"unknown palette '{key}'; use one of {', '.join(list_palettes()) or '(none found)'} "
         "or the path of a palette JSON file."
     )
 
 
+@lru_cache(maxsize=32)
+def _load_cached(path: Path) -> Palette:
+    return _read_palette_file(path)
+
+
 def load_palette(name_or_path: str | os.PathLike | Palette = DEFAULT_PALETTE) -> Palette:
     """A shipped palette by name ('plmd', 'semexp', 'mpcat40') or a palette JSON file."""
     if isinstance(name_or_path, Palette):
         return name_or_path
-    return _load_cached(str(name_or_path))
+    # Cached by file, not by name: a name can mean another file after a chdir or a new $PLMD_PALETTE_DIR.
+    return _load_cached(_palette_path(str(name_or_path)).absolute())
 
 
 def load_recorded_palette(name: str, sha256: str | None, where: str) -> Palette:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.diffusion.checkpoint import read_checkpoint_config
-from plmd_cli.diffusion.config import default_checkpoint_dir
+from plmd_cli.diffusion.config import DEFAULT_CHECKPOINT, default_checkpoint_dir
 from plmd_cli.report.cells import Table
 from plmd_cli.report.checks import provenance_warnings
 from plmd_cli.report.records import MARK_TEXT, Records, load_records
@@ -53,7 +53,10 @@ class DefaultModel:
 
 
 def default_model(cfg: ReportConfig) -> DefaultModel:
-    path = Path(cfg.checkpoint) if cfg.checkpoint else default_checkpoint_dir()
+    try:
+        path = Path(cfg.checkpoint) if cfg.checkpoint else default_checkpoint_dir()
+    except PlmdError:  # found nowhere: the report still builds, noting the model it would use
+        path = Path("checkpoints") / DEFAULT_CHECKPOINT
     try:
         ck = read_checkpoint_config(path)
     except PlmdError:
