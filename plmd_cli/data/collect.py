@@ -126,7 +126,11 @@ def load_ref(source: str, layout: str | None = None, metres_per_pixel: float | N
     from plmd_cli import world
 
     if source.startswith("procedural:"):
-        return world.scene_from_house(world.generate_house(int(source.split(":", 1)[1])))
+        from plmd_cli.world.families import DEFAULT_FAMILY, family_house, parse_procedural
+
+        family, seed = parse_procedural(source)
+        name = None if family == DEFAULT_FAMILY else f"house-{family}-{seed:06d}"
+        return world.scene_from_house(family_house(family, seed), name=name)
     try:
         return world.load_scene(source, layout=layout, metres_per_pixel=metres_per_pixel)
     except PlmdError:

@@ -250,7 +250,19 @@ class Completer:
         """As complete_with_probabilities, plus the posterior mode where the model has one."""
         return self._run(maps, steps, sampler, seed, on_batch, crop, samples, True)
 
-    def _run(self, maps, steps, sampler, seed, on_batch, crop, samples, want_probs):
+    def beliefs(self, maps: list[np.ndarray], steps: int | None = None, seed: int = 0, on_batch=None,
+                crop: str | None = None) -> list[Completion]:
+        """The first reverse step's belief of each map, without the rest of the chain: one call of
+        each network (a oneshot model's one call). `probabilities` and `mode` are exactly those of
+        complete_all with the same seed and steps (the chain's first step draws the same noise);
+        `labels` is the mode, since no sample is drawn. This is what navigation reads: the goal
+        probabilities and the most likely map, at the cost of a planner step."""
+        if not (self.model.cfg.categorical or self.model.cfg.spec.oneshot):
+            raise PlmdError("a first-step belief needs a categorical or oneshot checkpoint; this one has an image head "
+                            "(use the full chain instead).")
+        return self._run(maps, steps, "sde", seed, on_batch, crop, 1, True, belief_only=True)
+
+    def _run(self, maps, steps, sampler, seed, on_batch, crop, samples, want_probs, belief_only=False):
         if int(samples) < 1:
             raise PlmdError(f"samples must be at least 1, got {samples}.")
         check_choice("sampler", sampler, SAMPLERS)
@@ -282,8 +294,11 @@ class Completer:
             chunk = jobs[k : k + self.batch_size]
             R = self.resolution
             small = np.stack([resize_nearest(_window(lab, crop), R, R) for _, lab, crop in chunk])
-            pred, probs, mode = self._complete_voted(small, steps, sampler, [map_seed(seed, i) for i, _, _ in chunk],
-                                                     int(samples), want_probs)
+            seeds = [map_seed(seed, i) for i, _, _ in chunk]
+            if belief_only:
+                pred, probs, mode = self._first_step(small, steps, seeds)
+            else:
+                pred, probs, mode = self._complete_voted(small, steps, sampler, seeds, int(samples), want_probs)
             for j, (i, labels, window) in enumerate(chunk):
                 results[i] = Completion(_paste_back(labels, pred[j], window),
                                         self._paste_probs(labels, probs[j], window) if want_probs else None,
@@ -308,6 +323,15 @@ class Completer:
         if label_probs is not None:
             mode = decide_mode(small, label_probs, self.obstacle_threshold)
         return pred, probs, mode
+
+    def _first_step(self, small: np.ndarray, steps, seeds: list[int]):
+        """(mode, category probabilities, mode) of (B, R, R) grids from the first step's belief
+        (averaged over self.views views, as complete_all does)."""
+        label_probs = self.first_step_beliefs(small, seeds, steps)
+        if self.views > 1:
+            label_probs = self._view_mean(small, label_probs, seeds, steps)
+        mode = decide_mode(small, label_probs, self.obstacle_threshold)
+        return mode, label_probs[:, CATEGORY_BASE : CATEGORY_BASE + self.palette.n], mode
 
     def _complete_model_res(self, small: np.ndarray, steps, sampler, seeds: list[int], want_probs: bool = False):
         """(B, R, R) label grids at model resolution -> (completed grids with observed cells kept,

@@ -71,6 +71,9 @@ class FrontierGoals:
         self.retired = np.zeros(grid.shape, dtype=bool)  # frontier cells not to chase again
         self.goal_history = np.zeros(grid.shape, dtype=np.float32)  # goals chosen near each cell
         self.goal: tuple[int, int] | None = None
+        # advisor(plan, frontier mask) -> a cell or None: a choice that overrides `choose` when it
+        # has one (the PLMD plug-in's belief); with one, the goal is re-chosen at every replan.
+        self.advisor = None
         self._goal_age = 0
         self._since_plan = 0
 
@@ -93,6 +96,10 @@ class FrontierGoals:
         if self.goal is None or self._since_plan >= self.config.replan_every:
             self._since_plan = 0
             front = self.frontier_cells(plan)
+            advised = self.advisor(plan, front) if self.advisor is not None else None
+            if advised is not None:
+                self.set_goal(advised)
+                return
             keep = False
             if self.goal is not None:
                 loc = plan.local(self.goal)
@@ -106,7 +113,7 @@ class FrontierGoals:
         Reached: the unknown beside it sits in the camera's blind zone right now and is seen later
         from further away, so retire the whole neighbourhood. Unreachable: retire just the cell."""
         self.retire(self.config.retire_radius_m if reached else 0.0)
-        self.set_goal(self.choose(plan, self.frontier_cells(plan)))
+        self.set_goal(self.pick(plan, self.frontier_cells(plan)))
         self._since_plan = 0
 
     def forget(self) -> None:
@@ -151,6 +158,11 @@ class FrontierGoals:
             return False
         nb = explored[max(0, r - 1) : r + 2, max(0, c - 1) : c + 2]
         return not nb.all()
+
+    def pick(self, plan: Plan, front: np.ndarray) -> tuple[int, int] | None:
+        """The advisor's choice where it has one, else `choose`'s."""
+        advised = self.advisor(plan, front) if self.advisor is not None else None
+        return advised if advised is not None else self.choose(plan, front)
 
     def choose(self, plan: Plan, front: np.ndarray) -> tuple[int, int] | None:
         """The cheapest frontier cell (full-grid coordinates), or None when there is none."""

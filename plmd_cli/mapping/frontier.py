@@ -30,3 +30,21 @@ def frontier_mask(explored: np.ndarray, obstacle: np.ndarray, max_hole_cells: in
     unknown = ~explored
     near_unknown = ndimage.binary_dilation(unknown, structure=ndimage.generate_binary_structure(2, 1))
     return free & near_unknown
+
+
+def frontier_pieces(front: np.ndarray, min_cells: int) -> list[np.ndarray]:
+    """8-connected pieces of a frontier mask with at least `min_cells` cells, as (K, 2) arrays."""
+    lab, n = ndimage.label(front, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        return []
+    order = np.argsort(lab.ravel(), kind="stable")
+    flat = lab.ravel()[order]
+    starts = np.searchsorted(flat, np.arange(1, n + 1))
+    ends = np.searchsorted(flat, np.arange(1, n + 1), side="right")
+    w = front.shape[1]
+    pieces = []
+    for s, e in zip(starts, ends):
+        if e - s >= min_cells:
+            idx = order[s:e]
+            pieces.append(np.stack([idx // w, idx % w], axis=1))
+    return pieces

@@ -15,6 +15,12 @@ As the paper describes, PLMD generates "until the candidate goal set is identifi
 navigation strategy locates the goal": a scheduled call is skipped (and counted) while the
 robot holds a candidate or has located the goal itself.
 
+With `goal="frontier"` or `"blend"` (AssistConfig) no candidate is made: the strategy's frontier
+choice asks `frontier_values` how much goal probability lies behind each frontier and at what
+path cost (plmd_cli.nav.belief), so every decision uses the whole belief rather than its peak;
+the probabilities of cells the robot has seen since the call no longer count. With
+`belief="first-step"` the belief comes from the first reverse step alone (Completer.beliefs).
+
 torch is imported only here, and only when the first completion runs (nav/ imports without it);
 the Completer is loaded once per process and checkpoint.
 """
@@ -26,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from plmd_cli.labelmap import UNKNOWN
+from plmd_cli.labelmap import OBSTACLE, UNKNOWN
 from plmd_cli.mapping.disc import stamp_disc
+from plmd_cli.mapping.frontier import frontier_pieces
+from plmd_cli.nav.belief import FrontierValue, best, frontier_values
 from plmd_cli.nav.config import AssistConfig
 from plmd_cli.nav.robot import CANDIDATE, Target
 
@@ -54,7 +62,7 @@ def checkpoint_provenance(config: AssistConfig) -> dict:
     steps = config.steps or model.get("default_steps") or model.get("T")  # what the completer will run
     return {"checkpoint": str(config.checkpoint), "checkpoint_sha256": ident["checkpoint_sha256"],
             "model": model, "diffuse": list(config.diffuse), "steps": steps,
-            "samples": config.samples, "clustering": config.clustering,
+            "samples": config.samples, "goal": config.goal, "belief": config.belief, "clustering": config.clustering,
             "image_replacement": config.image_replacement, "weights": list(config.weights)}
 
 
@@ -80,11 +88,13 @@ class PlmdAssist:
         if located or self.candidate is not None:
             self.skipped += 1
             return
+        # loading the model (once per process) is not the plug-in's per-episode cost: not timed
+        completer = get_completer(self.config.checkpoint, self.config.device, robot.palette)
         t0 = time.perf_counter()
-        self._complete(robot)
+        self._complete(robot, completer)
         self.seconds += time.perf_counter() - t0
 
-    def _complete(self, robot) -> None:
+    def _complete(self, robot, completer) -> None:
         from plmd_cli.localize import (
             ClusterWeights,
             localize_probability,
@@ -92,16 +102,22 @@ class PlmdAssist:
         )
 
         cfg = self.config
-        completer = get_completer(cfg.checkpoint, cfg.device, robot.palette)
         labels = robot.labels()
-        (done, probs), = completer.complete_with_probabilities([labels], steps=cfg.steps, samples=cfg.samples,
-                                                              seed=self.seed * 64 + self.calls)
+        seed = self.seed * 64 + self.calls
+        if cfg.belief == "first-step":
+            (done,) = completer.beliefs([labels], steps=cfg.steps, seed=seed)
+            done, probs = done.labels, done.probabilities
+        else:
+            (done, probs), = completer.complete_with_probabilities([labels], steps=cfg.steps, samples=cfg.samples,
+                                                                  seed=seed)
         self.calls += 1
         self.completed = done
         goal_p = probs[robot.goal.index]
         goal_p[self.ruled_out | robot.rejected] = 0.0
         self.probabilities = goal_p
         self.candidate, self.clusters = None, []
+        if cfg.goal != "candidate":
+            return  # the strategy's frontier choice reads the belief (frontier_values)
         cells_per_m = 1.0 / robot.grid.metres_per_pixel
         if cfg.clustering:
             result = localize_probability(goal_p, robot.palette, robot.goal.category, reference_rc=robot.cell,
@@ -116,6 +132,36 @@ class PlmdAssist:
                 self.candidate = Target(CANDIDATE, cells, cfg.candidate_radius_m * cells_per_m, "plmd")
         if self.candidate is not None:
             self.candidates_made += 1
+
+    # ---- the belief behind each frontier ------------------------------------------------------------
+    def frontier_values(self, robot, pieces: list[np.ndarray], reach: list[np.ndarray],
+                        unknown: np.ndarray | None = None) -> list[FrontierValue]:
+        """plmd_cli.nav.belief.frontier_values on the last belief (empty before the first call).
+        `unknown`: the cells not yet seen (default: the robot's own map's; a team passes its map's)."""
+        if self.probabilities is None:
+            return []
+        if unknown is None:
+            unknown = robot.labels() == UNKNOWN
+        goal_p = np.where(self.ruled_out | robot.rejected, 0.0, self.probabilities)
+        blocked = self.completed >= OBSTACLE
+        min_reach = robot.config.explore.min_goal_distance_m / robot.grid.metres_per_pixel
+        return frontier_values(pieces, reach, goal_p, unknown, blocked, robot.grid.metres_per_pixel, min_reach)
+
+    def plan_values(self, robot, plan, front: np.ndarray, planner) -> tuple[list[np.ndarray], list[FrontierValue]]:
+        """(the frontier pieces of a window mask in full-grid cells, their values) on one Plan."""
+        local = frontier_pieces(front, 1)
+        src = np.zeros(plan.traversible.shape, dtype=bool)
+        src[plan.agent_rc] = True
+        dist = planner.distance_to(plan.traversible, src)
+        pieces = [p + (plan.window.r0, plan.window.c0) for p in local]
+        return pieces, self.frontier_values(robot, pieces, [dist[p[:, 0], p[:, 1]] for p in local])
+
+    def choose_frontier(self, robot, plan, front: np.ndarray, planner) -> tuple[int, int] | None:
+        """The cell of the frontier with the most goal probability per metre, or None (no belief
+        yet, or no mass behind any frontier: the strategy's own rule decides)."""
+        _pieces, values = self.plan_values(robot, plan, front, planner)
+        top = best(values)
+        return None if top is None else top.cell
 
     # ---- a candidate's end -------------------------------------------------------------------------
     def resolve(self, robot, target: Target) -> None:

@@ -138,11 +138,26 @@ class NavConfig:
         return asdict(self)
 
 
+GOAL_RULES = ("frontier", "blend", "candidate")
+BELIEFS = ("first-step", "chain")
+
+
 @dataclass(frozen=True)
 class AssistConfig:
-    """The PLMD plug-in: Diffuse@[start, every], completion, localization, goal hand-over."""
+    """The PLMD plug-in: Diffuse@[start, every], completion, localization, goal hand-over.
+
+    `goal` says how the belief steers the robot: "candidate" (the paper's: the best cluster of the
+    goal probabilities becomes a goal that outranks exploration until reached), "frontier" (the
+    frontier with the most goal probability per metre behind it replaces the strategy's frontier
+    choice, plmd_cli.nav.belief) or "blend" (that share averaged with the strategy's own score,
+    for strategies that score frontiers: prior, mcoconav; fbe has no score, so blend = frontier).
+    `belief`: "chain" runs the two chains for a sample (the paper's); "first-step" reads the goal
+    probabilities and the most likely map from the first reverse step alone (one call of each
+    network): the same probabilities, without the sample navigation does not need."""
 
     checkpoint: str
+    goal: str = "candidate"
+    belief: str = "chain"
     diffuse: tuple[int, int] = (100, 50)  # global steps: first completion, then every
     steps: int | None = None  # reverse sampling steps (None: the checkpoint's default steps, else its T)
     samples: int = 1
@@ -155,6 +170,12 @@ class AssistConfig:
     device: str = "cpu"
 
     def __post_init__(self) -> None:
+        if self.goal not in GOAL_RULES:
+            _bad(f"--plmd-goal must be one of {', '.join(GOAL_RULES)} (got {self.goal!r}).")
+        if self.belief not in BELIEFS:
+            _bad(f"--plmd-belief must be one of {', '.join(BELIEFS)} (got {self.belief!r}).")
+        if self.belief == "first-step" and self.samples != 1:
+            _bad("--plmd-samples needs --plmd-belief chain: a first-step belief draws no sample.")
         start, every = self.diffuse
         if start < 0 or every < 1:
             _bad(f"--diffuse must be START,EVERY with START >= 0 and EVERY >= 1 (got {start},{every}).")

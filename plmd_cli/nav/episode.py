@@ -10,6 +10,9 @@ one that ended nearest the goal); soft_spl and distance_to_goal are that robot's
 Every random choice comes from generators seeded with (seed, episode_id, robot), so an episode's
 record does not depend on which worker runs it, on the shard, or on what ran before it; only the
 timings (wall_s, plmd_s) vary between runs.
+
+An episode its scene cannot serve (UnservableEpisode: no goal instance seen from navigable floor,
+a category the palette lacks) comes back as {"episode_id", "scene_id", "skipped": reason}.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import numpy as np
 from plmd_cli.labelmap import load_palette
 from plmd_cli.nav.config import AssistConfig, NavConfig
 from plmd_cli.nav.episodes import Episode
-from plmd_cli.nav.goals import resolve_goal
+from plmd_cli.nav.goals import UnservableEpisode, resolve_goal
 from plmd_cli.nav.metrics import path_length, soft_spl, spl
 from plmd_cli.nav.robot import Robot
 from plmd_cli.nav.scenes import load_scene_source, resolve_scene
@@ -63,6 +66,8 @@ def build_team(episode: Episode, scene, config: NavConfig, assist: AssistConfig 
         robot.strategy = make_strategy(config.strategy, robot, team)
         if assist is not None:
             robot.assist = PlmdAssist(assist, robot, seed=(base % 1_000_000) * 16 + robot.index)
+            if assist.goal != "candidate":
+                robot.strategy.attach_belief(robot, robot.assist)
     return team
 
 
@@ -73,7 +78,10 @@ def run_episode(episode: Episode, config: NavConfig, assist: AssistConfig | None
     t0 = time.perf_counter()
     if scene is None:
         scene = load_scene_source(resolve_scene(episode.scene_id, scene_dir))
-    team = build_team(episode, scene, config, assist, seed)
+    try:
+        team = build_team(episode, scene, config, assist, seed)
+    except UnservableEpisode as e:  # the runner records it as skipped, with the reason
+        return {"episode_id": episode.episode_id, "scene_id": episode.scene_id, "skipped": str(e)}
     robots = team.robots
     for r in robots:
         r.reset()

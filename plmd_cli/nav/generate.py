@@ -1,5 +1,10 @@
 """Episodes generated on held-out scenes (default: procedural houses 5000..5019, never trained on).
 
+Two named episode sets (`--episode-set`, EPISODE_SETS): `small` (the default: houses 5000-5019 of
+the default family, goals 1-30 m away) and `large` (40 houses 6000-6039 of the large family,
+150-400 m2 with 8-16 rooms; goals 8-40 m away and never in the start room), where a plain
+explorer misses many goals within 500 steps and a belief about the unseen has room to help.
+
 Episode i uses scene i mod (number of scenes) and a generator seeded with (seed, i), so the same
 settings give the same file, and the first N episodes of a longer file are the N-episode file.
 Per episode: a goal category drawn among the HM3D goals the scene has (an instance that can be
@@ -38,6 +43,8 @@ class EpisodeSpec:
     goals: tuple[str, ...] = HM3D_GOALS
     palette: str = "plmd"
     max_tries: int = 300  # start draws per episode before the scene is given up for it
+    family: str = "default"  # procedural houses: the generator family (plmd_cli.world.families)
+    exclude_start_room: bool = False  # no instance of the goal in the room the robot starts in
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -58,7 +65,8 @@ class EpisodeSpec:
             raise PlmdError(f"geodesic bounds must satisfy 0 <= min < max (got {self.min_geodesic_m}, {self.max_geodesic_m}).")
 
     def scene_set(self) -> str:
-        return scene_set_id(scene_dir=self.scene_dir) if self.scene_dir else scene_set_id(house_seeds=self.houses)
+        return scene_set_id(scene_dir=self.scene_dir) if self.scene_dir else \
+            scene_set_id(house_seeds=self.houses, family=self.family)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -66,10 +74,26 @@ class EpisodeSpec:
         return d
 
 
+EPISODE_SETS: dict[str, dict] = {
+    "small": {},
+    "large": {"family": "large", "houses": tuple(range(6000, 6040)), "min_geodesic_m": 8.0, "max_geodesic_m": 40.0,
+              "exclude_start_room": True},
+}
+
+
+def episode_set(name: str, **overrides) -> EpisodeSpec:
+    """The EpisodeSpec of a named set, with `overrides` (task, num_episodes, seed, ...)."""
+    if name not in EPISODE_SETS:
+        raise PlmdError(f"--episode-set {name!r} is unknown; use one of {', '.join(EPISODE_SETS)}.")
+    return EpisodeSpec(**(EPISODE_SETS[name] | overrides))
+
+
 def _scenes(spec: EpisodeSpec) -> list[tuple[str, str]]:
     """[(scene_id, source)] in a fixed order."""
     if spec.scene_dir is None:
-        return [(house_name(s), f"procedural:{s}") for s in spec.houses]
+        from plmd_cli.world.families import procedural_source
+
+        return [(house_name(s, spec.family), procedural_source(s, spec.family)) for s in spec.houses]
     from pathlib import Path
 
     from plmd_cli.nav.scenes import SCENE_SUFFIXES
@@ -101,8 +125,20 @@ def _visible(scene, x: float, y: float, ids: set[int], sensor: SensorSpec) -> bo
     return False
 
 
-def _draw_start(scene, field: np.ndarray, ids: set[int], spec: EpisodeSpec, rng) -> tuple[Pose, float] | None:
+def _goal_room_mask(scene, instances) -> np.ndarray | None:
+    """Cells of the rooms that hold one of the instances (None: the scene has no rooms)."""
+    if scene.room_map is None or not scene.room_names:
+        return None
+    rooms = {ins.room for ins in instances if ins.room}
+    idx = [i for i, name in enumerate(scene.room_names) if name in rooms]
+    return np.isin(scene.room_map, idx)
+
+
+def _draw_start(scene, field: np.ndarray, ids: set[int], spec: EpisodeSpec, rng,
+                banned: np.ndarray | None = None) -> tuple[Pose, float] | None:
     ok = scene.navigable & (field >= spec.min_geodesic_m) & (field <= spec.max_geodesic_m)
+    if banned is not None:
+        ok &= ~banned
     rows, cols = np.nonzero(ok)
     if rows.size == 0:
         return None
@@ -132,9 +168,10 @@ def _episode(i: int, scene_id: str, scene, spec: EpisodeSpec, palette) -> tuple[
         vps = [(p.x, p.y) for ins in instances for p in ins.view_points]
         field = scene.geodesic_field(vps)
         ids = {ins.id for ins in instances}
+        banned = _goal_room_mask(scene, instances) if spec.exclude_start_room else None
         starts, dists = [], []
         for _robot in range(spec.robots if spec.task == "mron" else 1):
-            drawn = _draw_start(scene, field, ids, spec, rng)
+            drawn = _draw_start(scene, field, ids, spec, rng, banned)
             if drawn is None:
                 break
             starts.append(drawn[0])

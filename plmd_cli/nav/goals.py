@@ -40,22 +40,30 @@ def scene_category_index(scene, palette: Palette, palette_index: int) -> list[in
     return [i for i, name in enumerate(scene.categories) if palette.find_category(name) == palette_index]
 
 
+class UnservableEpisode(PlmdError):
+    """The episode asks for a goal its scene cannot serve (a scene built from a top-down map may
+    not see a goal that the episode file's original scene did). The run skips it and says so."""
+
+
 def resolve_goal(episode: Episode, scene, palette: Palette, segmentation=None, seed: int = 0) -> Goal:
     k = palette.find_category(episode.object_category)
     if k is None:
-        raise PlmdError(f"episode {episode.episode_id}: goal category {episode.object_category!r} is not in palette "
+        raise UnservableEpisode(f"episode {episode.episode_id}: goal category {episode.object_category!r} is not in palette "
                         f"'{palette.name}' (nor among its aliases); use one of {', '.join(palette.categories)}.")
     if episode.task == "iin":
-        ins = scene.instance(episode.goal_object_id)
+        try:
+            ins = scene.instance(episode.goal_object_id)
+        except PlmdError as e:
+            raise UnservableEpisode(f"episode {episode.episode_id}: {e}") from None
         if ins.category is None or palette.find_category(ins.category) != k:
-            raise PlmdError(f"episode {episode.episode_id}: instance {episode.goal_object_id} of scene {scene.name!r} is a "
+            raise UnservableEpisode(f"episode {episode.episode_id}: instance {episode.goal_object_id} of scene {scene.name!r} is a "
                             f"{ins.category!r}, not a {episode.object_category!r}; fix goal_object_id.")
         instances = [ins]
     else:
         instances = [i for i in scene.instances if i.category is not None and palette.find_category(i.category) == k]
     instances = [i for i in instances if i.view_points]
     if not instances:
-        raise PlmdError(f"episode {episode.episode_id}: scene {scene.name!r} has no {episode.object_category!r} that can be "
+        raise UnservableEpisode(f"episode {episode.episode_id}: scene {scene.name!r} has no {episode.object_category!r} that can be "
                         "seen from navigable floor; drop the episode or pick another goal.")
     vps = np.array([[p.x, p.y] for i in instances for p in i.view_points], dtype=np.float64)
     rows, cols = [], []

@@ -8,6 +8,10 @@
 - episodes.jsonl: one record per finished episode, appended (and fsynced) as episodes finish. A
   rerun skips the episodes already there, so a killed run resumes where it stopped; a torn last
   line from a kill is cut off first.
+- skipped.jsonl: the episodes the scenes cannot serve (a goal no navigable floor sees, which
+  scenes built from top-down maps can lack), one line each with the reason; they count neither
+  for nor against SR, and run.json, summary.json and `plmd report` give their number and ids.
+  `skip_unservable=False` refuses the run at the first one instead.
 - summary.json: the means, rewritten at the end of every run.
 With --shard i/n the run covers every n-th episode starting at i, in <out>/shard-i-of-n/, so a
 job array over i = 0..n-1 covers each episode exactly once.
@@ -39,8 +43,9 @@ RUN_FORMAT = "plmd-navigation"
 RUN_VERSION = 1
 EPISODES_NAME = "episodes.json.gz"
 RECORDS_NAME = "episodes.jsonl"
+SKIPPED_NAME = "skipped.jsonl"
 # run.json fields that may differ between a run and its resumption
-VOLATILE = ("command", "machine", "plmd_version", "device")
+VOLATILE = ("command", "machine", "plmd_version", "device", "skipped")
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,7 @@ class RunSpec:
     seed: int = 0
     shard: tuple[int, int] | None = None  # (i, n)
     video: tuple[str, ...] = ()  # episode ids to film
+    skip_unservable: bool = True  # record episodes the scenes cannot serve as skipped (else refuse the run)
 
     def folder(self) -> Path:
         out = Path(self.out)
@@ -142,8 +148,12 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
         if changed:
             raise PlmdError(f"{folder} holds a navigation run with other settings ({changed}); use another --out, "
                             "or delete it to start over.")
+    skipped_path = folder / SKIPPED_NAME
+    repair_records(skipped_path)
+    skipped = read_jsonl(skipped_path)
+    doc["skipped"] = skipped
     atomic_write_json(run_json, doc)
-    done = {r["episode_id"] for r in records}
+    done = {r["episode_id"] for r in records} | {r["episode_id"] for r in skipped}
     todo = [e for e in mine if e.episode_id not in done]
     wanted_video = set(spec.video)
     video_dir = str(folder / "video")
@@ -157,6 +167,13 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
         if done:
             advance(len(mine) - len(todo), status="resumed")
         for rec in run_jobs(run_episode, jobs, workers):
+            if "skipped" in rec:
+                if not spec.skip_unservable:
+                    raise PlmdError(f"{rec['skipped']} (--skip-unservable records such episodes as skipped instead)")
+                append_jsonl(skipped_path, rec)
+                skipped.append(rec)
+                advance(1, status=f"skipped episode {rec['episode_id']}")
+                continue
             if rec.get("video"):
                 rec["video"] = os.path.relpath(rec["video"], folder)
             append_jsonl(records_path, rec)
@@ -165,8 +182,14 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
             advance(1, status=f"SR {s['success']:.2f} SPL {s['spl']:.2f} ({len(records)}/{len(mine)})")
     ids = {e.episode_id for e in mine}
     summary = summarize([r for r in records if r["episode_id"] in ids])
+    skipped = [r for r in skipped if r["episode_id"] in ids]
+    summary["skipped"] = len(skipped)
     result = {"out": str(folder), "task": spec.config.task, "strategy": spec.config.strategy,
               "plmd": spec.assist is not None, "episodes": len(mine), "ran": len(todo), "resumed": len(mine) - len(todo),
-              "summary": summary, "scene_set": scene_set, "episodes_file": str(ep_path)}
+              "summary": summary, "scene_set": scene_set, "episodes_file": str(ep_path),
+              "skipped": [{"episode_id": r["episode_id"], "reason": r["skipped"]} for r in skipped]}
+    if skipped:
+        doc["skipped"] = skipped
+        atomic_write_json(run_json, doc)
     atomic_write_json(folder / "summary.json", result)
     return result

@@ -16,11 +16,17 @@ from pathlib import Path
 from plmd_cli.core.errors import PlmdError
 
 SCENE_SUFFIXES = (".json", ".npy", ".npz", ".png", ".glb", ".gltf", ".obj", ".ply")
-_HOUSE = re.compile(r"^house-(\d{6})$")
+_HOUSE = re.compile(r"^house-(?:([a-z][a-z0-9]*)-)?(\d{6})$")  # house-005000, house-large-006000
 
 
-def house_name(seed: int) -> str:
-    return f"house-{seed:06d}"
+def house_name(seed: int, family: str = "default") -> str:
+    return f"house-{seed:06d}" if family == "default" else f"house-{family}-{seed:06d}"
+
+
+def _procedural(m: re.Match) -> str:
+    from plmd_cli.world.families import procedural_source
+
+    return procedural_source(int(m.group(2)), m.group(1) or "default")
 
 
 def _stem(name: str) -> str:
@@ -32,7 +38,7 @@ def resolve_scene(scene_id: str, scene_dir: str | Path | None) -> str:
     if scene_dir is None:
         m = _HOUSE.match(scene_id)
         if m:
-            return f"procedural:{int(m.group(1))}"
+            return _procedural(m)
         if Path(scene_id).is_file():
             return scene_id
         raise PlmdError(f"scene_id {scene_id!r} is neither a procedural house (house-NNNNNN) nor a file; "
@@ -50,7 +56,7 @@ def resolve_scene(scene_id: str, scene_dir: str | Path | None) -> str:
         return str(matches[0])
     m = _HOUSE.match(scene_id)
     if m:
-        return f"procedural:{int(m.group(1))}"
+        return _procedural(m)
     raise PlmdError(f"scene_id {scene_id!r} has no scene file under --scene-dir {root} (looked for {Path(scene_id).name} "
                     f"and {stem}.*); add the scene or fix the episode file.")
 
@@ -62,17 +68,20 @@ def load_scene_source(source: str):
     return load_ref(source)
 
 
-def scene_set_id(house_seeds=None, scene_dir: str | Path | None = None, scene_ids=None) -> str:
+def scene_set_id(house_seeds=None, scene_dir: str | Path | None = None, scene_ids=None,
+                 family: str = "default") -> str:
     """A short id of the scenes a run covers, for tables that must not mix scene sets."""
     if scene_dir is not None:
         return f"dir:{Path(scene_dir).resolve().name}"
     if house_seeds is not None:
+        head = "houses:" if family == "default" else f"houses:{family}:"
         seeds = sorted(int(s) for s in house_seeds)
         if seeds and seeds == list(range(seeds[0], seeds[-1] + 1)):
-            return f"houses:{seeds[0]}-{seeds[-1]}"
-        return "houses:" + hashlib.sha256(",".join(map(str, seeds)).encode()).hexdigest()[:10]
+            return f"{head}{seeds[0]}-{seeds[-1]}"
+        return head + hashlib.sha256(",".join(map(str, seeds)).encode()).hexdigest()[:10]
     ids = sorted(set(scene_ids or []))
-    seeds = [int(m.group(1)) for m in (_HOUSE.match(s) for s in ids) if m]
-    if ids and len(seeds) == len(ids):
-        return scene_set_id(house_seeds=seeds)
+    matches = [m for m in (_HOUSE.match(s) for s in ids) if m]
+    families = {m.group(1) or "default" for m in matches}
+    if ids and len(matches) == len(ids) and len(families) == 1:
+        return scene_set_id(house_seeds=[int(m.group(2)) for m in matches], family=families.pop())
     return "scenes:" + hashlib.sha256("\n".join(ids).encode()).hexdigest()[:10]

@@ -42,6 +42,7 @@ def generate_house(
     shape: str | None = None,
     furnish: bool = True,
     wall_height: float = WALL_HEIGHT_M,
+    max_rooms: int = 10,
 ) -> House:
     """A seeded, deterministic single-floor house. shape: "rect", "L", "U" or None (random)."""
     if not (20.0 <= min_area <= max_area <= 600.0):
@@ -54,7 +55,9 @@ def generate_house(
         shape = str(rng.choice(["rect", "L", "U"], p=[0.4, 0.4, 0.2])) if area >= 80 else str(rng.choice(["rect", "L"]))
     pieces = _footprint(rng, area, shape)
     shape = shape if len(pieces) > 1 else "rect"
-    total = int(np.clip(round(area / rng.uniform(12.0, 17.0)), 2, 10))
+    if not 2 <= max_rooms <= 24:
+        raise PlmdError(f"max_rooms {max_rooms} is invalid; use 2..24.")
+    total = int(np.clip(round(area / rng.uniform(12.0, 17.0)), 2, max_rooms))
     areas = np.array([(p[2] - p[0]) * (p[3] - p[1]) for p in pieces])
     counts = np.maximum(1, np.round(total * areas / areas.sum())).astype(int)
     rects: list[Rect] = []

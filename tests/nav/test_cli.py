@@ -144,3 +144,29 @@ def test_two_workers_give_the_same_records(reference, house_dir, episodes_file, 
     r = run_cli("navigate", "--episodes", episodes_file, *_args(house_dir), "--out", tmp_path / "w2", "--workers", "2")
     assert r.returncode == 0, r.stderr
     assert _strip(read_jsonl(tmp_path / "w2" / "episodes.jsonl")) == _strip(read_jsonl(ref_out / "episodes.jsonl"))
+
+
+def test_an_unservable_episode_is_skipped_recorded_and_counted(house_dir, episodes_file, tmp_path, cli):
+    from plmd_cli.labelmap import load_palette
+    from plmd_cli.world import load_scene
+
+    doc = json.loads(gzip.open(episodes_file, "rt").read())
+    present = {i.category for i in load_scene(str(house_dir / "tiny.json")).instances}
+    missing = next(c for c in load_palette("plmd").categories if c not in present)
+    doc["episodes"][1]["object_category"] = missing  # the house has none: no view point can serve it
+    bad = tmp_path / "bad.json.gz"
+    with gzip.open(bad, "wt") as f:
+        json.dump(doc, f)
+    out = tmp_path / "run"
+    r = cli("navigate", "--episodes", bad, *_args(house_dir), "--out", out, "--json")
+    assert r.code == 0, r.err
+    result = json.loads(r.out)
+    assert result["summary"]["skipped"] == 1 and result["summary"]["episodes"] == 3
+    assert [s["episode_id"] for s in result["skipped"]] == [doc["episodes"][1]["episode_id"]]
+    assert missing in result["skipped"][0]["reason"]
+    assert len(read_jsonl(out / "skipped.jsonl")) == 1 and len(read_jsonl(out / "episodes.jsonl")) == 3
+    assert [s["episode_id"] for s in json.loads((out / "run.json").read_text())["skipped"]] == ["1"]
+    again = cli("navigate", "--episodes", bad, *_args(house_dir), "--out", out, "--json")  # resumes: nothing to run
+    assert json.loads(again.out)["ran"] == 0
+    refused = cli("navigate", "--episodes", bad, *_args(house_dir), "--out", tmp_path / "strict", "--refuse-unservable")
+    assert refused.code == 1 and missing in refused.err and "Traceback" not in refused.err

@@ -56,7 +56,9 @@ def _table(result: dict) -> None:
 
     s = result["summary"]
     method = result["strategy"] + (" + PLMD" if result["plmd"] else "")
-    t = Table(title=f"{result['task'].upper()} on {result['scene_set']} ({s['episodes']} episodes)", title_justify="left")
+    skipped = result.get("skipped") or []
+    note = f", {len(skipped)} skipped" if skipped else ""
+    t = Table(title=f"{result['task'].upper()} on {result['scene_set']} ({s['episodes']} episodes{note})", title_justify="left")
     for col in ("Method", "SR", "SPL", "SoftSPL", "DTG (m)", "steps", "s / episode", "PLMD share"):
         t.add_column(col, justify="left" if col == "Method" else "right", no_wrap=True)
 
@@ -67,6 +69,10 @@ def _table(result: dict) -> None:
               f(s["steps"], "{:.0f}"), f(s["wall_s"], "{:.1f}"),
               f(s["plmd_share"], "{:.0%}") if result["plmd"] else "-")
     console.print(t)
+    for item in skipped[:10]:
+        console.print(f"skipped: {item['reason']}")
+    if len(skipped) > 10:
+        console.print(f"... and {len(skipped) - 10} more (skipped.jsonl)")
     console.print(f"records: {result['out']}/episodes.jsonl" + (f" ({result['resumed']} resumed)" if result["resumed"] else ""))
 
 
@@ -79,7 +85,8 @@ def register(app: typer.Typer) -> None:
         episodes: Annotated[Optional[Path], typer.Option("--episodes", help="habitat episode file (.json.gz) to run; default: generate on held-out houses.")] = None,
         num_episodes: Annotated[Optional[int], typer.Option("--num-episodes", help="Episodes to generate (default 50), or the first N of --episodes.")] = None,
         scene_dir: Annotated[Optional[Path], typer.Option("--scene-dir", help="Folder of the episodes' scene files (or of scenes to generate episodes on).")] = None,
-        houses: Annotated[str, typer.Option("--houses", help="Procedural house seeds to generate episodes on (never the training seeds 0-419).")] = "5000-5019",
+        episode_set: Annotated[str, typer.Option("--episode-set", help="Generated episodes: small (houses 5000-5019, goals 1-30 m) or large (houses 6000-6039 of 150-400 m2, goals 8-40 m, never in the start room).")] = "small",
+        houses: Annotated[Optional[str], typer.Option("--houses", help="Procedural house seeds to generate episodes on (default: the episode set's; never the training seeds 0-419).")] = None,
         robots: Annotated[int, typer.Option("--robots", help="MRON: robots per episode.")] = 2,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (resumed if it holds a partial run); default runs/nav-TASK-STRATEGY[-plmd].")] = None,
         workers: Annotated[int, typer.Option("--workers", help="Worker processes (records do not depend on it).")] = 1,
@@ -93,10 +100,13 @@ def register(app: typer.Typer) -> None:
         diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
         diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps (default: the checkpoint's default steps; at most its T).")] = None,
         plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
+        plmd_goal: Annotated[str, typer.Option("--plmd-goal", help="How the belief steers: frontier (most goal probability per metre behind a frontier), blend (averaged with the strategy's frontier score) or candidate (the paper's: the likeliest place becomes a goal).")] = "candidate",
+        plmd_belief: Annotated[str, typer.Option("--plmd-belief", help="first-step (one call of each network: the goal probabilities and the most likely map) or chain (the full sampling chain).")] = "chain",
         no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every probable goal pixel is a goal (no choice of the likeliest place).")] = False,
         image_replacement: Annotated[bool, typer.Option("--image-replacement", help="Ablation: the strategy reads the completed map wherever its own is unknown.")] = False,
         weights: Annotated[str, typer.Option("--weights", help="Cluster weights DENSITY,SIZE,DISTANCE.")] = "0.5,0.4,0.1",
         device: Annotated[str, typer.Option("--device", help="Device of the PLMD model (cpu, cuda, auto).")] = "cpu",
+        skip_unservable: Annotated[bool, typer.Option("--skip-unservable/--refuse-unservable", help="Episodes the scenes cannot serve (no goal seen from navigable floor) are recorded as skipped and counted (default), or refuse the run.")] = True,
         episodes_only: Annotated[bool, typer.Option("--episodes-only", help="Write the generated episode file into OUT and stop.")] = False,
         list_strategies: Annotated[bool, typer.Option("--list", help="List the strategies (what each is and is not) and exit.")] = False,
         seed: SeedOpt = 0,
@@ -105,7 +115,6 @@ def register(app: typer.Typer) -> None:
         """Navigate ObjectNav / Instance-ImageNav / multi-robot episodes with a strategy, with or without PLMD."""
         from plmd_cli.core.errors import PlmdError
         from plmd_cli.nav.config import AssistConfig, IinConfig, NavConfig
-        from plmd_cli.nav.generate import EpisodeSpec
         from plmd_cli.nav.runner import RunSpec, navigate
         from plmd_cli.nav.strategies import check_strategy, describe
 
@@ -129,7 +138,8 @@ def register(app: typer.Typer) -> None:
 
             ckpt = str(default_checkpoint_dir()) if plmd == DEFAULT_CHECKPOINT else plmd
             w = ClusterWeights.parse(weights)
-            assist = AssistConfig(checkpoint=ckpt, diffuse=_pair(diffuse, "--diffuse", ","), steps=diffuse_steps,
+            assist = AssistConfig(checkpoint=ckpt, goal=plmd_goal, belief=plmd_belief,
+                                  diffuse=_pair(diffuse, "--diffuse", ","), steps=diffuse_steps,
                                   samples=plmd_samples, clustering=not no_clustering, image_replacement=image_replacement,
                                   weights=(w.density, w.size, w.distance), device=device)
             from plmd_cli.diffusion.checkpoint import read_checkpoint_config
@@ -141,13 +151,19 @@ def register(app: typer.Typer) -> None:
                                 f"use at most {model_T}.")
         elif no_clustering or image_replacement:
             raise PlmdError("--no-clustering and --image-replacement are PLMD ablations; add --plmd.")
-        if episodes is not None and (houses != "5000-5019" or episodes_only):
-            raise PlmdError("--houses and --episodes-only generate episodes; they do not go with --episodes FILE.")
+        if episodes is not None and (houses is not None or episodes_only or episode_set != "small"):
+            raise PlmdError("--houses, --episode-set and --episodes-only generate episodes; they do not go with "
+                            "--episodes FILE.")
         gen = None
         if episodes is None:
-            gen = EpisodeSpec(task=task, num_episodes=num_episodes or 50, seed=seed,
-                              houses=_houses(houses) if scene_dir is None else (),
-                              scene_dir=str(scene_dir) if scene_dir is not None else None, robots=robots)
+            from plmd_cli.nav.generate import episode_set as named_set
+
+            overrides = {"task": task, "num_episodes": num_episodes or 50, "seed": seed, "robots": robots}
+            if scene_dir is not None:
+                overrides |= {"houses": (), "scene_dir": str(scene_dir)}
+            elif houses is not None:
+                overrides["houses"] = _houses(houses)
+            gen = named_set(episode_set, **overrides)
         run_shard = None
         if shard_text is not None:
             run_shard = _pair(shard_text, "--shard", "/")
@@ -156,7 +172,8 @@ def register(app: typer.Typer) -> None:
                        episodes_file=str(episodes) if episodes is not None else None, generate=gen,
                        scene_dir=str(scene_dir) if scene_dir is not None else None,
                        limit=num_episodes if episodes is not None else None, seed=seed, shard=run_shard,
-                       video=tuple(v.strip() for v in video_episodes.split(",")) if video_episodes else ())
+                       video=tuple(v.strip() for v in video_episodes.split(",")) if video_episodes else (),
+                       skip_unservable=skip_unservable)
         if episodes_only:
             from plmd_cli.nav.runner import episodes_for
 

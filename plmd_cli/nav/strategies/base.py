@@ -55,6 +55,11 @@ class Strategy:
     def layers(self, robot):
         return None
 
+    def attach_belief(self, robot, assist) -> None:
+        """The PLMD assist steers by frontier values (AssistConfig.goal frontier / blend): let the
+        strategy's frontier choice read them. Strategies without frontiers ignore it."""
+        return None
+
     def exhausted(self, robot) -> bool:
         """Nothing is left to go to: give the places ruled out a second chance (True if there
         were any), at most every FORGIVE_EVERY steps. A look can be wrong, and turning on the spot
@@ -79,6 +84,10 @@ class FrontierStrategy(Strategy):
 
     def make_goals(self, robot, cfg):
         return self.goals_class(robot.grid, robot.follower.planner, robot.sim.agent, cfg)
+
+    def attach_belief(self, robot, assist) -> None:
+        # FBE has no score of its own to blend with: blend and frontier both take the belief's choice.
+        self.goals.advisor = lambda plan, front: assist.choose_frontier(robot, plan, front, self.goals.planner)
 
     def update(self, robot, plan, t: int) -> None:
         self.goals.update(plan)

@@ -49,6 +49,9 @@ class IinStrategy(Strategy):
         self.best_inliers = 0
         self.matches = 0
 
+    def attach_belief(self, robot, assist) -> None:
+        self.explorer.attach_belief(robot, assist)  # the belief steers the exploration
+
     def observe(self, robot, obs, t: int) -> None:
         cat = np.isin(obs.semantic, robot.goal_semantic) & (obs.depth > 0)
         if int(cat.sum()) < self.cfg.min_category_pixels:

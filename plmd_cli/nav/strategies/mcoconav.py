@@ -9,6 +9,11 @@ keeps its frontier while it is more than 1.25 m away from it; a robot that reach
 between decisions, or finds it blocked, takes the best free piece at once; a stuck robot gets a
 random free piece. Every robot heads for the goal as soon as the team map shows it, and the
 episode ends for all when one robot STOPs.
+
+With the PLMD assist steering by the belief (AssistConfig.goal), each robot reads its own
+completion, with the team map's unknown cells: "frontier" takes the free piece with the most goal
+probability per metre behind it (plmd_cli.nav.belief); "blend" scores each free piece by the mean
+of its co-occurrence score and its share of the goal mass, minus the same distance term.
 """
 
 from __future__ import annotations
@@ -17,13 +22,15 @@ import math
 
 import numpy as np
 
-from plmd_cli.labelmap import tensor_to_labels
+from plmd_cli.labelmap import UNKNOWN, tensor_to_labels
 from plmd_cli.mapping.frontier import frontier_mask
 from plmd_cli.mapping.planner import known_window
+from plmd_cli.nav.belief import best as best_value
+from plmd_cli.nav.belief import shares
 from plmd_cli.nav.cooccurrence import categories_near, load_cooccurrence
 from plmd_cli.nav.robot import EXPLORE, Target
 from plmd_cli.nav.strategies.base import Strategy
-from plmd_cli.nav.strategies.prior import frontier_pieces
+from plmd_cli.mapping.frontier import frontier_pieces
 
 
 class Coordinator:
@@ -106,6 +113,12 @@ class Coordinator:
         team_labels = tensor_to_labels(self.team_map())
         labels = np.where(team_labels != 0, team_labels, labels)  # the team's knowledge first, then PLMD's guesses
         diag = math.hypot(*robot.grid.shape)
+        rule, values = self._belief(robot, pieces, dist, win, team_labels == UNKNOWN)
+        if rule == "frontier":  # the belief's choice among the free pieces
+            top = best_value(values, set(free))
+            if top is not None:
+                return top.cell
+        share = shares(values) if rule == "blend" else None
         best, best_cell = -math.inf, None
         for k in free:
             piece = pieces[k]
@@ -116,10 +129,25 @@ class Coordinator:
             j = int(np.argmin(d))
             centroid = tuple(np.rint(piece.mean(axis=0)).astype(int))
             cats = categories_near(labels, centroid, self.config.context_radius_m / res, robot.palette)
-            score = self.table.score(robot.goal.category, cats) - self.config.distance_weight * float(d[j]) / diag
+            score = self.table.score(robot.goal.category, cats)
+            if share is not None:  # blend: the mean of the co-occurrence score and the belief's share
+                score = 0.5 * (score + share.get(k, 0.0))
+            score -= self.config.distance_weight * float(d[j]) / diag
             if score > best:
                 best, best_cell = score, (int(piece[j, 0]), int(piece[j, 1]))
         return best_cell
+
+    @staticmethod
+    def _belief(robot, pieces, dist, win, unknown):
+        """(the assist's goal rule, the team frontiers' values under the robot's own belief), or
+        (None, []) without a belief to steer by. Every piece is a source, taken or not, so that each
+        unknown cell counts behind the frontier it is really reached through."""
+        assist = robot.assist
+        if assist is None or assist.config.goal == "candidate" or assist.probabilities is None:
+            return None, []
+        reach = [dist[p[:, 0] - win.r0, p[:, 1] - win.c0] for p in pieces]
+        values = assist.frontier_values(robot, pieces, reach, unknown)
+        return (assist.config.goal, values) if any(v.mass > 0 for v in values) else (None, [])
 
     @staticmethod
     def _path_cells(dist, win, cell) -> float:

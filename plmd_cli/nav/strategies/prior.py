@@ -7,6 +7,11 @@ where the assist has one: "frontiers recomputed on the completed map for the sco
 P(goal | those categories) from the training houses' true maps (plmd_cli.nav.cooccurrence). The
 best piece wins if it scores clearly (clear_margin) above the runner-up; otherwise, and when no
 piece lies in the band, the nearest sizeable frontier, chosen as FBE chooses.
+
+With the PLMD assist steering by the belief (AssistConfig.goal): "frontier" replaces this rule by
+the belief's (the frontier with the most goal probability per metre, plmd_cli.nav.belief);
+"blend" keeps it, scores each piece by the mean of its co-occurrence score and its share of the
+belief's goal mass, and falls back to the belief's best frontier instead of the nearest one.
 """
 
 from __future__ import annotations
@@ -14,29 +19,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy import ndimage
 
 from plmd_cli.mapping.explore import FrontierGoals
+from plmd_cli.mapping.frontier import frontier_pieces
+from plmd_cli.nav.belief import best, shares
 from plmd_cli.nav.cooccurrence import categories_near, load_cooccurrence
 from plmd_cli.nav.strategies.base import FrontierStrategy
-
-
-def frontier_pieces(front: np.ndarray, min_cells: int) -> list[np.ndarray]:
-    """8-connected pieces of a frontier mask with at least `min_cells` cells, as (K, 2) arrays."""
-    lab, n = ndimage.label(front, structure=np.ones((3, 3), dtype=bool))
-    if n == 0:
-        return []
-    order = np.argsort(lab.ravel(), kind="stable")
-    flat = lab.ravel()[order]
-    starts = np.searchsorted(flat, np.arange(1, n + 1))
-    ends = np.searchsorted(flat, np.arange(1, n + 1), side="right")
-    w = front.shape[1]
-    pieces = []
-    for s, e in zip(starts, ends):
-        if e - s >= min_cells:
-            idx = order[s:e]
-            pieces.append(np.stack([idx // w, idx % w], axis=1))
-    return pieces
 
 
 class PriorGoals(FrontierGoals):
@@ -48,6 +36,7 @@ class PriorGoals(FrontierGoals):
         self.prior = robot.config.prior
         self.table = load_cooccurrence()
         self.last_scores: list[tuple[float, tuple[int, int]]] = []  # (score, centroid) of the last decision
+        self.blend = None  # a PlmdAssist whose belief is averaged into the score (AssistConfig.goal "blend")
 
     def update(self, plan) -> None:
         # L3MVN re-decides at every global step: the old goal is not kept just because it is still
@@ -64,31 +53,46 @@ class PriorGoals(FrontierGoals):
             return super().choose(plan, front)
         dist = self.planner.distance_to(plan.traversible, self._agent_source(plan)) * res
         band = []
-        for piece in pieces:
+        for k, piece in enumerate(pieces):
             d = float(dist[piece[:, 0], piece[:, 1]].min())
             if p.min_distance_m <= d <= p.max_distance_m:
-                band.append(piece)
-        band = sorted(band, key=len, reverse=True)[: p.top_pieces]
+                band.append((k, piece))
+        band = sorted(band, key=lambda kp: len(kp[1]), reverse=True)[: p.top_pieces]
         sizeable = np.zeros_like(front)
         for piece in pieces:
             sizeable[piece[:, 0], piece[:, 1]] = True
+        share, values = self._belief(plan, pieces, dist / res)
         if not band:
             self.last_scores = []
-            return super().choose(plan, sizeable)
+            top = best(values)
+            return top.cell if top is not None else super().choose(plan, sizeable)
         context = self.robot.context_labels()
         goal = self.robot.goal.category
         scored = []
-        for piece in band:
+        for k, piece in band:
             centroid = plan.full(tuple(np.rint(piece.mean(axis=0)).astype(int)))
             cats = categories_near(context, centroid, p.context_radius_m / res, self.robot.palette)
-            scored.append((self.table.score(goal, cats), centroid, piece))
+            score = self.table.score(goal, cats)
+            if share is not None:  # blend: the mean of the co-occurrence score and the belief's share
+                score = 0.5 * (score + share.get(k, 0.0))
+            scored.append((score, centroid, piece))
         scored.sort(key=lambda s: -s[0])
         self.last_scores = [(s, c) for s, c, _ in scored]
         if len(scored) == 1 or scored[0][0] - scored[1][0] >= p.clear_margin:
             piece = scored[0][2]
             k = int(np.argmin(dist[piece[:, 0], piece[:, 1]]))
             return plan.full((int(piece[k, 0]), int(piece[k, 1])))
-        return super().choose(plan, sizeable)
+        top = best(values)
+        return top.cell if top is not None else super().choose(plan, sizeable)
+
+    def _belief(self, plan, pieces: list[np.ndarray], dist: np.ndarray):
+        """(each piece's share of the goal mass, the values) with a blending belief, else (None, []);
+        `dist`: the robot's path distance field in cells."""
+        if self.blend is None or self.blend.probabilities is None:
+            return None, []
+        full = [piece + (plan.window.r0, plan.window.c0) for piece in pieces]
+        values = self.blend.frontier_values(self.robot, full, [dist[q[:, 0], q[:, 1]] for q in pieces])
+        return (shares(values) if values and any(v.mass > 0 for v in values) else None), values
 
     @staticmethod
     def _agent_source(plan) -> np.ndarray:
@@ -107,3 +111,9 @@ class PriorStrategy(FrontierStrategy):
     def make_goals(self, robot, cfg):
         cfg = replace(cfg, replan_every=robot.config.prior.every)
         return PriorGoals(robot.grid, robot.follower.planner, robot.sim.agent, cfg, robot)
+
+    def attach_belief(self, robot, assist) -> None:
+        if assist.config.goal == "blend":
+            self.goals.blend = assist  # its score reads the belief
+        else:
+            super().attach_belief(robot, assist)  # frontier: the belief's choice replaces the score
