@@ -7,7 +7,7 @@ Why houses: the val pairs of one house share its layout, so they are not indepen
 pairs would make the interval too narrow. A per-goal metric (goal_hits, goal_hits_prob) is paired
 per goal trial: its mean difference is the difference of the two hit rates. Reads each run's
 pairs.jsonl (or the records of its evaluation.json, as committed under results/), or the per-pair
-records of a `benchmarks/tta_probe.py --out` file (variants named CHECKPOINT@VIEWS); RUN_A+RUN_B
+records of a `experiments/probes/tta_probe.py --out` file (variants named CHECKPOINT@VIEWS); RUN_A+RUN_B
 pools the pairs of several runs of different houses (give both sides' parts in the same order).
 """
 
@@ -26,7 +26,7 @@ def records(run: str) -> dict[str, dict]:
         return {f"{i}:{k}": v | {"scene": f"{i}:{v.get('scene')}"} for i, part in enumerate(run.split("+"))
                 for k, v in records(part).items()}
     folder = Path(run)
-    if folder.is_file():  # a benchmarks/tta_probe.py --out file: the same per-pair records
+    if folder.is_file():  # a experiments/probes/tta_probe.py --out file: the same per-pair records
         rows = json.loads(folder.read_text())["pairs_records"]
     elif (folder / "pairs.jsonl").is_file():
         rows = [json.loads(line) for line in (folder / "pairs.jsonl").read_text().splitlines() if line.strip()]

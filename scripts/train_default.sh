@@ -60,12 +60,15 @@ for pair in anneal-sem:plmd-deep-h420 anneal-oneshot:oneshot-deep-h420; do
   cp "runs/ckpt/${pair%%:*}"/{config.json,model.safetensors} "checkpoints/${pair#*:}/"
 done
 
-# 5. Every number in the README: all val pairs of the 12 held-out houses, every baseline, one run;
-#    then the same model at T = 100 steps (first 120 pairs) and as a vote of 5 samples (first 60).
+# 5. Every number in the README's map-quality table: all val pairs of the 12 held-out houses, every
+#    baseline, one run, and the layout oracles' rows; then the same model at T = 100 steps (first
+#    120 pairs) and as a vote of 5 samples (first 60), two experiments (experiments/README.md).
 EVAL=(--data runs/data-h60 --checkpoint checkpoints/plmd-deep-h420 --split val)
 plmd evaluate "${EVAL[@]}" --oneshot checkpoints/oneshot-deep-h420 --out runs/eval-default
+plmd evaluate --data runs/data-h60 --split val --variants chance,layout_oracle,walls_oracle --out runs/eval-oracles
 plmd evaluate "${EVAL[@]}" --variants plmd,plmd_mode --steps 100 --limit 120 --out runs/eval-t100
 plmd evaluate "${EVAL[@]}" --variants plmd,plmd_mode --samples 5 --limit 60 --out runs/eval-k5
+for n in eval-t100 eval-k5; do python scripts/archive_experiment.py "runs/$n" "experiments/$n" > /dev/null; done
 
 # 6. Navigation with and without the shipped model (50 held-out episodes per task), then copy the
 #    records into results/ for `plmd report ... --runs results`.

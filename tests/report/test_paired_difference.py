@@ -50,7 +50,7 @@ def test_goal_hits_are_paired_per_trial_over_the_goals_both_runs_scored(tmp_path
 
 
 def test_tta_probe_files_are_read_and_runs_of_different_houses_pool(tmp_path):
-    """A benchmarks/tta_probe.py --out file holds the same per-pair records; "A+B" pools two record
+    """A experiments/probes/tta_probe.py --out file holds the same per-pair records; "A+B" pools two record
     sets whose pair ids and house names repeat (each collect names its first house h0000)."""
     def probe(path: Path, gain: float) -> Path:
         rows = [{"id": f"h000{i}_e00", "scene": f"house-00000{i}",
