@@ -15,12 +15,12 @@ from setuptools import setup
 from setuptools.command.build_py import build_py
 
 # What a wheel carries, relative to the project root (MANIFEST.in lists the same patterns).
-# Only the files a checkpoint is made of: a train_state.pt left by a resumed run stays out.
+# Only the files a checkpoint is made of and its card: a train_state.pt left by a resumed run stays out.
 DATA_PATTERNS = (
     "palettes/*.json",
     "checkpoints/*/config.json",
     "checkpoints/*/model.safetensors",
-    "checkpoints/*/MODEL_CARD.md",
+    "checkpoints/*/*.md",  # MODEL_CARD.md and the HISTORY.md it links to
 )
 DATA_PACKAGE_DIR = os.path.join("plmd_cli", "_data")
 
