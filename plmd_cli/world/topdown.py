@@ -42,6 +42,7 @@ from plmd_cli.world.scene import Instance, Scene
 from plmd_cli.world.topdown_layers import (
     FURNITURE_HEIGHT_M,
     IMAGE_METRES_PER_PIXEL,
+    OBJECT_GAP_HEIGHT_M,
     WALL_HEIGHT_M,
     TopdownLayers,
     layers_from_array,
@@ -102,6 +103,8 @@ def scene_from_layers(layers: TopdownLayers, *, name: str = "topdown", agent_rad
                                       top, canon[k]))
     height = np.zeros((H, W))
     height[layers.obstacle] = FURNITURE_HEIGHT_M
+    if layers.low is not None:
+        height[layers.low] = OBJECT_GAP_HEIGHT_M  # the gap of an object the floor stops short of
     height[layers.structure] = WALL_HEIGHT_M
     for ins in instances:
         height[inst_of == ins.id] = ins.height

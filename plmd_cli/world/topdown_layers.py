@@ -16,6 +16,13 @@ The rules that turn it into layers (floor, navigable, obstacles, objects), in or
    holes filled; its cells that are neither floor nor object, plus a 0.1 m band around it, are
    obstacles. An obstacle piece that reaches the band is structure (2.5 m walls), a free-standing
    one is furniture of unknown kind (0.8 m);
+   except the gap of an object the floor does not reach, against the outer wall (a tv on its
+   stand: the eroded layer stops short of it): its unlabelled cells outside the footprint that
+   floor and walls alone would close (the object pulls the outline out: they are room, not the
+   wall band; a wall between two floors is always inside it), on a short way from the floor to
+   the object (distance to floor + to object <= OBJECT_GAP_M + one cell), are low furniture
+   (OBJECT_GAP_HEIGHT_M), below the camera and the object's top, and do not carry the wall band
+   into the room. Cells the map marks wall or obstacle stay as they are;
 4. objects solid: each connected blob of a category is one instance, a column of the category's
    typical height with no floor inside (a tall object's inside must not be walkable);
 5. every navigable piece (4-connected) is kept; episodes start in the largest.
@@ -78,6 +85,17 @@ TYPICAL_HEIGHT_M = {
     "counter": 0.90, "bathtub": 0.55, "shower": 2.0, "stool": 0.45, "fireplace": 1.0,
 }
 DEFAULT_OBJECT_HEIGHT_M = 0.8
+# Issue 31: in SemExp / PONI maps the eroded navigable layer stops 0.2-0.4 m short of many objects
+# against a wall (a tv on its stand, a bottle on a dresser: unlabelled furniture under or beside
+# the object); the 0.18 m margin gives part of it back, and the rest joined the wall band, so
+# the object was walled in by 2.5 m structure and seen from nowhere. Up to OBJECT_GAP_M past the
+# floor (0.2 m: a navigable layer up to 0.4 m short) such cells are low furniture instead: lower
+# than the camera (0.88 m) and than every object's typical top, still an obstacle (not walkable,
+# mapped as obstacle above the mapper's 0.25 m band). On semexp16 exports of houses 0-9 (126
+# objects the source sees and the import did not), 0.2 m gives 43 view points, 41 of them only in
+# rooms the source sees them from (3 % of their points elsewhere); 0.3 m: 55, 49 and 5 %.
+OBJECT_GAP_M = 0.2
+OBJECT_GAP_HEIGHT_M = 0.4
 
 
 def _dilate(mask: np.ndarray, r: float) -> np.ndarray:
@@ -114,6 +132,7 @@ class TopdownLayers:
     names: list[str]
     start_region: np.ndarray  # the largest navigable piece
     quality: dict = field(default_factory=dict)
+    low: np.ndarray | None = None  # obstacle cells in the gap of an object short of the floor (OBJECT_GAP_M)
 
     def labels(self, palette) -> tuple[np.ndarray, dict[str, str], dict[str, int]]:
         """The map's label grid in `palette` on the map's own cells (padding removed), the
@@ -162,14 +181,45 @@ def layers_from_onehot(nav0: np.ndarray, wall0: np.ndarray, cat_of: np.ndarray, 
         floor, navigable = nav, None
     known = floor | blocked
     r = FOOTPRINT_CLOSING_M / res
-    footprint = ndimage.binary_fill_holes(_erode(_dilate(known, r), r)) | known
+    footprint = _footprint(known, r)
     band = _dilate(footprint, WALL_BAND_M / res) & ~footprint
     obstacle = (footprint | band) & ~floor & ~cat
-    structure = _touching(obstacle, band)
+    gap = _object_gaps(footprint & ~floor & ~blocked, floor, wall, cat_of, len(names), r, OBJECT_GAP_M / res)
+    structure = _touching(obstacle & ~gap, band)
     border = _border_share(nav0[pad:-pad, pad:-pad])
     return _finish(grid, pad, floor, navigable, obstacle, structure, cat_of, names, footprint, agent_radius_m,
                    {"eroded_m": eroded_m, "speckle_filled_m2": round(filled * res * res, 2),
-                    "navigable_border_share": round(border, 3)}, source, check)
+                    "navigable_border_share": round(border, 3),
+                    "object_gap_m2": round(float(gap.sum()) * res * res, 2)}, source, check, low=gap)
+
+
+def _footprint(known: np.ndarray, r: float) -> np.ndarray:
+    """`known` closed with a disc of radius r (cells), holes filled."""
+    return ndimage.binary_fill_holes(_erode(_dilate(known, r), r)) | known
+
+
+def _object_gaps(unlabelled: np.ndarray, floor: np.ndarray, wall: np.ndarray, cat_of: np.ndarray, n_names: int,
+                 closing: float, r: float) -> np.ndarray:
+    """The `unlabelled` cells on a short way (distance to floor + to object <= r + 1 cell) from
+    the floor to an object blob (8-connected, one category) that no floor cell touches, outside
+    the footprint floor and walls alone close (radius `closing`): where the outline would run
+    without the objects. A wall between two floors lies inside it and is never a gap."""
+    near_floor = ndimage.binary_dilation(floor, np.ones((3, 3), bool))
+    cut_off = np.zeros(floor.shape, bool)
+    for k in range(n_names):
+        blob = cat_of == k
+        if not blob.any():
+            continue
+        lab, n = ndimage.label(blob, structure=np.ones((3, 3)))
+        touched = np.zeros(n + 1, bool)
+        touched[np.unique(lab[near_floor & blob])] = True
+        cut_off |= (lab > 0) & ~touched[lab]
+    if not cut_off.any() or not floor.any():
+        return np.zeros(floor.shape, bool)
+    d_floor = ndimage.distance_transform_edt(~floor)
+    d_object = ndimage.distance_transform_edt(~cut_off)
+    near = unlabelled & (d_floor + d_object <= r + 1 + 1e-6)
+    return near & ~_footprint(floor | wall, closing) if near.any() else near
 
 
 def layers_from_labels(labels: np.ndarray, palette, grid: GridSpec, *, agent_radius_m: float = AgentSpec().radius_m,
@@ -205,7 +255,7 @@ def _border_share(nav: np.ndarray) -> float:
 
 
 def _finish(grid, pad, floor, navigable, obstacle, structure, cat_of, names, footprint, agent_radius_m, extra,
-            source, check) -> TopdownLayers:
+            source, check, low=None) -> TopdownLayers:
     res = grid.metres_per_pixel
     if navigable is None:
         navigable = floor & (ndimage.distance_transform_edt(floor) * res >= agent_radius_m + res / 2)
@@ -221,7 +271,8 @@ def _finish(grid, pad, floor, navigable, obstacle, structure, cat_of, names, foo
         "start_piece_m2": round(float(start.sum()) * res * res, 2), **extra,
     }
     layers = TopdownLayers(_padded(grid, pad), pad, floor, navigable, obstacle, structure & obstacle,
-                           cat_of.astype(np.int16), list(names), start, quality)
+                           cat_of.astype(np.int16), list(names), start, quality,
+                           None if low is None else low & obstacle & ~structure)
     if check:
         check_quality(quality, source)
     return layers

@@ -1,5 +1,6 @@
 """Top-down maps as scenes: the layer rules (speckle, eroded margin, walls, solid objects,
-pieces), the quality report and its refusals, export, and the round trip of issue 14."""
+pieces, objects against walls), the quality report and its refusals, export, and the round trip
+of issue 14."""
 
 import json
 
@@ -11,7 +12,13 @@ from plmd_cli.core.grid import GridSpec
 from plmd_cli.labelmap import CATEGORY_BASE, FREE, get_layout, load_palette, read_label_map
 from plmd_cli.world import generate_house, load_scene, scene_from_house
 from plmd_cli.world.topdown import export_layout, write_layout_file
-from plmd_cli.world.topdown_layers import FURNITURE_HEIGHT_M, WALL_HEIGHT_M, layers_from_onehot, read_map_labels
+from plmd_cli.world.topdown_layers import (
+    FURNITURE_HEIGHT_M,
+    OBJECT_GAP_HEIGHT_M,
+    WALL_HEIGHT_M,
+    layers_from_onehot,
+    read_map_labels,
+)
 
 PLMD = load_palette("plmd")
 RES = 0.05
@@ -185,3 +192,80 @@ def test_layers_of_a_small_grid_keep_their_spacing():
                                 GridSpec(30, 30, 0.1, 2.0, 3.0), eroded_m=0.2, check=False)
     assert layers.grid.metres_per_pixel == 0.1 and layers.grid.origin_x == pytest.approx(2.0 - 0.1 * layers.pad)
     assert layers.quality["eroded_m"] == 0.2
+
+
+# ---- issue 31, part 3: objects against walls -------------------------------------------------
+
+
+def _tv_against_the_outer_wall(tmp_path, wall_rows=None):
+    """A 3 x 2 m room (semexp16, or poni17 with `wall_rows` marked wall right across it) and a
+    1 m tv, 2 cells deep, against its outer wall 0.3 m from the navigable layer (rows 14-19 are
+    unlabelled: the eroded margin gives back 4, 2 are left): a tv on its stand as SemExp maps it."""
+    from plmd_cli.nav.scenes import load_scene_source, resolve_scene
+
+    m = np.zeros((16 if wall_rows is None else 17, 90, 110), np.uint8)
+    m[0, 20:60, 20:80] = 1
+    tv = 1 + (wall_rows is not None) + 5  # channel of SemExp's sixth category
+    m[tv, 12:14, 45:65] = 1
+    if wall_rows is not None:
+        m[1, wall_rows, 10:100] = 1
+    (tmp_path / "maps").mkdir()
+    np.save(tmp_path / "maps" / "tvroom.npy", m)
+    # the way `plmd navigate --scene-dir maps/` builds an episode's scene
+    return load_scene_source(resolve_scene("tvroom", tmp_path / "maps"))
+
+
+def _top(s, r, c):
+    """The mesh's highest point over cell (r, c) of the map (the scene pads the map)."""
+    p = (s.grid.height - 90) // 2
+    x, y = s.grid.cell_to_world(r + p, c + p)
+    inside = (np.abs(s.triangles[:, :, 0].mean(1) - x) < 0.03) & (np.abs(s.triangles[:, :, 1].mean(1) - y) < 0.03)
+    return float(s.triangles[inside][:, :, 2].max())
+
+
+def test_an_object_short_of_the_floor_against_a_wall_is_seen_and_its_episode_runs(tmp_path):
+    """Issue 31: the unlabelled cells between the floor and a tv against the wall used to join the
+    wall band (2.5 m): the tv had no view points and every episode with goal tv was refused."""
+    from plmd_cli.nav.config import NavConfig
+    from plmd_cli.nav.episode import run_episode
+    from plmd_cli.nav.goals import resolve_goal
+    from tests.nav.worlds import episode
+
+    s = _tv_against_the_outer_wall(tmp_path)
+    (tv,) = [i for i in s.instances if i.category == "tv"]
+    assert len(tv.view_points) > 20
+    assert _top(s, 15, 55) == pytest.approx(OBJECT_GAP_HEIGHT_M)  # low furniture in front of the tv
+    assert _top(s, 10, 55) == pytest.approx(WALL_HEIGHT_M)  # the wall behind it stands
+    assert _top(s, 15, 25) == pytest.approx(WALL_HEIGHT_M)  # and the wall band away from it
+    assert not s.navigable[s.grid.world_to_cell(2.75, 0.75)]  # the gap is not walkable
+    assert 0 < s.quality["object_gap_m2"] < 0.2
+    ep = episode(category="tv", starts=((2.5, 2.0, 0.0),), scene_id="tvroom")
+    assert len(resolve_goal(ep, s, PLMD).view_points) == len(tv.view_points)
+    rec = run_episode(ep, NavConfig(semantics="gt", max_steps=10), scene_dir=str(tmp_path / "maps"))
+    assert "skipped" not in rec, rec  # served, not recorded as unservable
+    assert rec["object_category"] == "tv" and rec["steps"] <= 10 and np.isfinite(rec["geodesic_distance"])
+
+
+def test_a_wall_the_map_draws_between_floor_and_object_stays_structure(tmp_path):
+    from plmd_cli.nav.goals import resolve_goal
+    from tests.nav.worlds import episode
+
+    s = _tv_against_the_outer_wall(tmp_path, wall_rows=slice(14, 16))
+    assert _top(s, 15, 55) == pytest.approx(WALL_HEIGHT_M) and _top(s, 14, 50) == pytest.approx(WALL_HEIGHT_M)
+    (tv,) = [i for i in s.instances if i.category == "tv"]
+    assert tv.view_points == []
+    with pytest.raises(PlmdError, match="seen from navigable floor"):
+        resolve_goal(episode(category="tv", scene_id="tvroom"), s, PLMD)
+
+
+def test_an_unlabelled_wall_between_two_floors_is_not_opened(tmp_path):
+    """semexp16 draws no walls: a tv inside the 0.2 m wall between two rooms, one cell from each
+    floor, must not make a window in it (the wall lies inside the footprint the floors close)."""
+    m = np.zeros((16, 90, 110), np.uint8)
+    m[0, 20:38, 20:80] = 1  # floor rows 16-41 once the margin is given back
+    m[0, 50:70, 20:80] = 1  # floor rows 46-73: rows 42-45 are the wall
+    m[6, 43:45, 45:65] = 1
+    s = load_scene(_save(tmp_path / "two.npy", m))
+    assert _top(s, 42, 55) == pytest.approx(WALL_HEIGHT_M) and _top(s, 45, 55) == pytest.approx(WALL_HEIGHT_M)
+    assert s.quality["object_gap_m2"] == 0
+    assert [i.view_points for i in s.instances if i.category == "tv"] == [[]]
