@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.mapping.explore import ExploreConfig
 from plmd_cli.mapping.mapper import MapperConfig
+from plmd_cli.nav.plugin_options import BELIEFS, DEFAULT_BELIEF, DEFAULT_GOAL, GOAL_RULES
 
 TASKS = ("on", "iin", "mron")
 # HM3D ObjectNav's six goal categories, by their HM3D names; the palette's aliases map them
@@ -138,8 +139,6 @@ class NavConfig:
         return asdict(self)
 
 
-GOAL_RULES = ("frontier", "blend", "candidate")
-BELIEFS = ("first-step", "chain")
 
 
 @dataclass(frozen=True)
@@ -156,8 +155,8 @@ class AssistConfig:
     network): the same probabilities, without the sample navigation does not need."""
 
     checkpoint: str
-    goal: str = "candidate"
-    belief: str = "chain"
+    goal: str = DEFAULT_GOAL
+    belief: str = DEFAULT_BELIEF
     diffuse: tuple[int, int] = (100, 50)  # global steps: first completion, then every
     steps: int | None = None  # reverse sampling steps (None: the checkpoint's default steps, else its T)
     samples: int = 1

@@ -69,7 +69,7 @@ class Column:
     key: str
     label: str
     groups: tuple[str, ...] = ()  # header levels above the label, outermost first ("ON",) or ("ON", "hm3d")
-    kind: str = "mean"  # "rate" (SR: Wilson interval) | "mean" | "seconds" (with a share) | "count"
+    kind: str = "mean"  # "rate" (SR: Wilson interval) | "mean" | "seconds" (with a share) | "count" | "diff" (paired, 95 % CI)
     digits: int = 3
 
     @property
@@ -145,10 +145,12 @@ def cell_parts(cell: Cell, col: Column) -> tuple[str, str]:
     """(main text, detail text): '0.620', '[0.48, 0.74] n=50'; ('--', '') for a missing cell."""
     if cell.missing:
         return "--", ""
-    main = number(cell.value, col.digits) + "".join(cell.marks)
+    main = (f"{cell.value:+.{col.digits}f}" if col.kind == "diff" else number(cell.value, col.digits)) + "".join(cell.marks)
     detail = []
     if col.kind == "rate" and cell.lo is not None:
         detail.append(f"[{cell.lo:.2f}, {cell.hi:.2f}]")
+    if col.kind == "diff" and cell.lo is not None:
+        detail.append(f"[{cell.lo:+.3f}, {cell.hi:+.3f}]")
     if col.kind == "seconds" and cell.share is not None:
         main += f" ({100 * cell.share:.1f}%)"
     if cell.n is not None:

@@ -28,6 +28,7 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes
 from plmd_cli.diffusion.checkpoint import training_budget
 from plmd_cli.diffusion.config import TrainConfig
+from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL
 from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, BenchNeed, EvalNeed, ModelSpec, NavNeed, weights_key
 
 KINDS = ("train", "evaluate", "benchmark", "navigate")
@@ -264,6 +265,12 @@ class Planner:
                 name += f"-s{a.steps}"
             if a.samples != 1:
                 argv += ["--plmd-samples", str(a.samples)]
+            if a.goal != DEFAULT_GOAL:
+                argv += ["--plmd-goal", a.goal]
+                name += f"-{a.goal}"
+            if a.belief != DEFAULT_BELIEF:
+                argv += ["--plmd-belief", a.belief]
+                name += f"-{a.belief}"
             if not a.clustering:
                 argv.append("--no-clustering")
                 name += "-nocluster"

@@ -71,6 +71,8 @@ class Assist:
     image_replacement: bool
     weights: tuple[float, ...] | None
     samples: int = 1
+    goal: str = "candidate"  # how the belief steers (records before it existed: the paper's candidate)
+    belief: str = "chain"  # chain | first-step
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,7 @@ class NavRun:
     shard: tuple[int, int] | None = None  # (i, n) of `plmd navigate --shard i/n`
     command: tuple[str, ...] | None = None  # the recorded command as `plmd navigate ...`
     settings: tuple[tuple[str, str], ...] = ()  # run.json config.nav flattened, less task and strategy
+    skipped: tuple[dict, ...] = ()  # episodes the scenes could not serve: {"episode_id", "skipped": reason}
 
 
 @dataclass(frozen=True)
@@ -296,7 +299,7 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
         if diffuse is not None and len(diffuse) != 2:
             raise BadRecord(f"'plmd.diffuse' is {p['diffuse']!r}, not [start, every]")
         assist = Assist(model, diffuse, steps, bool(p.get("clustering", True)), bool(p.get("image_replacement", False)),
-                        weights, samples)
+                        weights, samples, str(p.get("goal") or "candidate"), str(p.get("belief") or "chain"))
     episodes, dups = read_episodes(folder / "episodes.jsonl")
     n = doc.get("num_episodes")
     sh = doc.get("shard")
@@ -306,7 +309,8 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
                             if k not in ("task", "strategy")))
     return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
                   n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),
-                  dups, shard, plmd_command(doc.get("command"), "navigate"), settings)
+                  dups, shard, plmd_command(doc.get("command"), "navigate"), settings,
+                  tuple(x for x in (doc.get("skipped") or []) if isinstance(x, dict) and "episode_id" in x))
 
 
 # ---- evaluation ----------------------------------------------------------------------------------

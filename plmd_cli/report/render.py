@@ -170,7 +170,7 @@ def render_csv(tables: list[Table]) -> str:
         header = list(t.row_header)
         for c in t.columns:
             header += [c.title, f"{c.title} n"]
-            header += [f"{c.title} ci_low", f"{c.title} ci_high"] if c.kind == "rate" else []
+            header += [f"{c.title} ci_low", f"{c.title} ci_high"] if c.kind in ("rate", "diff") else []
             header += [f"{c.title} share"] if c.kind == "seconds" else []
         w.writerow(header)
         for row in t.rows:
@@ -178,7 +178,7 @@ def render_csv(tables: list[Table]) -> str:
             for c in t.columns:
                 cell = row.cells.get(c.key, MISSING)
                 line += [_num(cell.value), cell.n]
-                line += [_num(cell.lo), _num(cell.hi)] if c.kind == "rate" else []
+                line += [_num(cell.lo), _num(cell.hi)] if c.kind in ("rate", "diff") else []
                 line += [_num(cell.share)] if c.kind == "seconds" else []
             w.writerow(["" if v is None else v for v in line])
     return out.getvalue()

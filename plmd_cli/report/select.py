@@ -38,7 +38,7 @@ def assist_matches(a, spec: AssistSpec | None) -> bool:
     steps_ok = a.steps in (None, m.usual_steps) if spec.steps is None else (a.steps or m.usual_steps) == spec.steps
     return (steps_ok and (a.diffuse or DEFAULT_DIFFUSE) == tuple(spec.diffuse)
             and a.clustering == spec.clustering and a.image_replacement == spec.image_replacement
-            and a.samples == spec.samples
+            and a.samples == spec.samples and a.goal == spec.goal and a.belief == spec.belief
             and weights_key(a.weights or DEFAULT_WEIGHTS) == weights_key(spec.weights))
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from plmd_cli.diffusion.config import VARIANTS
 from plmd_cli.localize.cluster import ClusterWeights
+from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL
 
 TASKS = ("on", "iin", "mron")
 TASK_LABELS = {"on": "ON", "iin": "IIN", "mron": "MRON"}
@@ -79,6 +80,8 @@ class AssistSpec:
     clustering: bool = True
     image_replacement: bool = False
     weights: tuple[float, float, float] = DEFAULT_WEIGHTS
+    goal: str = DEFAULT_GOAL  # how the belief steers (plmd_cli.nav.config.AssistConfig)
+    belief: str = DEFAULT_BELIEF
 
 
 @dataclass(frozen=True)

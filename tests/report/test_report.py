@@ -445,7 +445,9 @@ def test_cli_lists_the_same_tables_as_the_registry():
 
 def test_all_renders_every_table_and_report_does_not_import_torch(root):
     report = build_report("all", CFG)
-    assert [t.name for t in report.tables] == [*TABLES, "efficiency-time"]
+    names = list(TABLES)
+    assert [t.name for t in report.tables] == [*names[: names.index("efficiency") + 1], "efficiency-time",
+                                               *names[names.index("efficiency") + 1 :]]
     code = ("import sys; from plmd_cli.report.build import ReportConfig, build_report; "
             "build_report('all', ReportConfig(runs='runs', checkpoint='ckpt/plmd')); "
             "assert 'torch' not in sys.modules, 'torch imported'")

@@ -10,6 +10,7 @@ import typer
 from typer.core import TyperCommand
 
 from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
+from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL
 
 DEFAULT_CHECKPOINT = ":default:"  # what a bare `--plmd` stands for: the shipped checkpoint
 
@@ -100,8 +101,8 @@ def register(app: typer.Typer) -> None:
         diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
         diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps (default: the checkpoint's default steps; at most its T).")] = None,
         plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
-        plmd_goal: Annotated[str, typer.Option("--plmd-goal", help="How the belief steers: frontier (most goal probability per metre behind a frontier), blend (averaged with the strategy's frontier score) or candidate (the paper's: the likeliest place becomes a goal).")] = "candidate",
-        plmd_belief: Annotated[str, typer.Option("--plmd-belief", help="first-step (one call of each network: the goal probabilities and the most likely map) or chain (the full sampling chain).")] = "chain",
+        plmd_goal: Annotated[str, typer.Option("--plmd-goal", help="How the belief steers: frontier (most goal probability per metre behind a frontier), blend (averaged with the strategy's frontier score) or candidate (the paper's: the likeliest place becomes a goal).")] = DEFAULT_GOAL,
+        plmd_belief: Annotated[str, typer.Option("--plmd-belief", help="first-step (one call of each network: the goal probabilities and the most likely map) or chain (the full sampling chain).")] = DEFAULT_BELIEF,
         no_clustering: Annotated[bool, typer.Option("--no-clustering", help="Ablation: every probable goal pixel is a goal (no choice of the likeliest place).")] = False,
         image_replacement: Annotated[bool, typer.Option("--image-replacement", help="Ablation: the strategy reads the completed map wherever its own is unknown.")] = False,
         weights: Annotated[str, typer.Option("--weights", help="Cluster weights DENSITY,SIZE,DISTANCE.")] = "0.5,0.4,0.1",

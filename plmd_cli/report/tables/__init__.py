@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from plmd_cli.report.tables import efficiency, maps, nav
+from plmd_cli.report.tables import efficiency, gain, maps, nav
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,8 @@ TABLES: dict[str, TableDef] = {
     "goals": TableDef(maps.goals, "goal hit rate per goal category, per method", "README"),
     "efficiency": TableDef(lambda ctx: [efficiency.flops(ctx), efficiency.time_share(ctx)],
                            "FLOPs and time per completion; PLMD's share of navigation time", "Table 4 and A.8"),
+    "gain": TableDef(gain.gain, "paired dSR / dSPL of each plug-in against its strategy alone, gap to oracle-map closed",
+                     "issue 30 (the paper's 29 % / 50 % of the gap)"),
 }
 
 

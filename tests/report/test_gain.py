@@ -1,0 +1,56 @@
+"""`plmd report gain`: paired differences of a plug-in against its strategy on the same episodes."""
+
+import json
+
+import pytest
+
+from plmd_cli.report.tables.gain import mcnemar_p, paired_difference
+from tests.report.fixture_runs import write_checkpoint, write_nav
+
+
+def _set_episodes(folder, successes, spl=0.5, skipped=()):
+    eps = [{"episode_id": f"ep{i:03d}", "success": bool(s), "spl": spl if s else 0.0, "wall_s": 10.0,
+            "plmd_s": 1.0, "steps": 100} for i, s in enumerate(successes)]
+    (folder / "episodes.jsonl").write_text("".join(json.dumps(e) + "\n" for e in eps))
+    if skipped:
+        run = json.loads((folder / "run.json").read_text())
+        run["skipped"] = [{"episode_id": e, "skipped": "no tv seen from floor"} for e in skipped]
+        (folder / "run.json").write_text(json.dumps(run))
+
+
+def test_the_paired_difference_and_its_interval():
+    d, lo, hi = paired_difference([1, 1, 1, 1, 0, 1, 1, 1], [0, 1, 0, 1, 0, 0, 1, 0])
+    assert d == pytest.approx(0.5) and 0.1 <= lo < d < hi <= 0.9
+    assert paired_difference([1, 0, 1], [1, 0, 1]) == (0.0, 0.0, 0.0)
+    # 6 wins, 0 losses: p = 2 * 0.5^6
+    assert mcnemar_p([True] * 6 + [False] * 4, [False] * 6 + [False] * 4) == pytest.approx(2 / 64)
+    assert mcnemar_p([True, False], [True, False]) == 1.0
+
+
+def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
+    root = tmp_path
+    write_checkpoint(root / "ckpt" / "plmd")
+    runs = root / "runs"
+    base = write_nav(runs, "fbe", "on", "fbe")
+    first = write_nav(runs, "fbe-plmd", "on", "fbe", plmd={"goal": "frontier", "belief": "first-step"})
+    chain = write_nav(runs, "fbe-plmd-chain", "on", "fbe", plmd={})
+    oracle = write_nav(runs, "oracle", "on", "oracle-map")
+    _set_episodes(base, [1, 0, 0, 1, 0, 1, 0, 0, 1, 0])  # 0.4
+    _set_episodes(first, [1, 1, 1, 1, 0, 1, 0, 1, 1, 0], skipped=("ep010",))  # 0.7: 3 wins, 0 losses
+    _set_episodes(chain, [1, 0, 0, 1, 0, 1, 0, 0, 0, 0])  # 0.3: 1 loss
+    _set_episodes(oracle, [1] * 10)
+    r = cli("report", "gain", "--runs", runs, "--checkpoint", root / "ckpt" / "plmd", "-f", "json")
+    assert r.code == 0, r.err
+    (table,) = json.loads(r.out)["tables"]
+    rows = {row["labels"][1].strip(): row["cells"] for row in table["rows"]}
+    assert set(rows) == {"FBE", "+ PLMD (first step, frontier)", "+ PLMD (chain, candidate)", "GT label maps"}
+    fr = rows["+ PLMD (first step, frontier)"]
+    assert fr["dsr"]["value"] == pytest.approx(0.3) and fr["dsr"]["n"] == 10
+    lo, hi = fr["dsr"]["ci95"]
+    assert 0.0 <= lo < 0.3 < hi
+    assert fr["p"]["value"] == pytest.approx(2 / 8)
+    assert fr["gap"]["value"] == pytest.approx(0.3 / 0.6)
+    assert fr["skipped"]["value"] == 1
+    assert fr["share"]["value"] == pytest.approx(0.1)
+    ch = rows["+ PLMD (chain, candidate)"]
+    assert ch["dsr"]["value"] == pytest.approx(-0.1) and ch["gap"]["value"] == pytest.approx(-0.1 / 0.6, abs=1e-5)
