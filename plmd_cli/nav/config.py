@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 from plmd_cli.core.errors import PlmdError
 from plmd_cli.mapping.explore import ExploreConfig
 from plmd_cli.mapping.mapper import MapperConfig
-from plmd_cli.nav.plugin_options import BELIEFS, DEFAULT_BELIEF, DEFAULT_GOAL, GOAL_RULES
+from plmd_cli.nav.plugin_options import BELIEFS, DEFAULT_BELIEF, DEFAULT_GOAL, GOAL_RULES, default_diffuse
 
 TASKS = ("on", "iin", "mron")
 # HM3D ObjectNav's six goal categories, by their HM3D names; the palette's aliases map them
@@ -145,6 +145,8 @@ class NavConfig:
 class AssistConfig:
     """The PLMD plug-in: Diffuse@[start, every], completion, localization, goal hand-over.
 
+    The defaults are the product's (plmd_cli.nav.plugin_options); the paper's plug-in is
+    goal="candidate", belief="chain" (Diffuse@[100, 50]).
     `goal` says how the belief steers the robot: "candidate" (the paper's: the best cluster of the
     goal probabilities becomes a goal that outranks exploration until reached), "frontier" (the
     frontier with the most goal probability per metre behind it replaces the strategy's frontier
@@ -157,7 +159,7 @@ class AssistConfig:
     checkpoint: str
     goal: str = DEFAULT_GOAL
     belief: str = DEFAULT_BELIEF
-    diffuse: tuple[int, int] = (100, 50)  # global steps: first completion, then every
+    diffuse: tuple[int, int] | None = None  # global steps: first completion, then every (None: default_diffuse(belief))
     steps: int | None = None  # reverse sampling steps (None: the checkpoint's default steps, else its T)
     samples: int = 1
     clustering: bool = True  # False: every probable goal pixel is a goal (the paper's "w/o clustering")
@@ -175,6 +177,10 @@ class AssistConfig:
             _bad(f"--plmd-belief must be one of {', '.join(BELIEFS)} (got {self.belief!r}).")
         if self.belief == "first-step" and self.samples != 1:
             _bad("--plmd-samples needs --plmd-belief chain: a first-step belief draws no sample.")
+        if self.goal != "candidate" and not self.clustering:
+            _bad("--no-clustering is an ablation of the goal candidate; add --plmd-goal candidate.")
+        if self.diffuse is None:
+            object.__setattr__(self, "diffuse", default_diffuse(self.belief))
         start, every = self.diffuse
         if start < 0 or every < 1:
             _bad(f"--diffuse must be START,EVERY with START >= 0 and EVERY >= 1 (got {start},{every}).")

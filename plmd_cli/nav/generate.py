@@ -2,7 +2,7 @@
 
 Two named episode sets (`--episode-set`, EPISODE_SETS): `small` (the default: houses 5000-5019 of
 the default family, goals 1-30 m away) and `large` (40 houses 6000-6039 of the large family,
-150-400 m2 with 8-16 rooms; goals 8-40 m away and never in the start room), where a plain
+150-400 m2 with 8-16 rooms; goals 10-40 m away and never in the start room), where a plain
 explorer misses many goals within 500 steps and a belief about the unseen has room to help.
 
 Episode i uses scene i mod (number of scenes) and a generator seeded with (seed, i), so the same
@@ -76,7 +76,7 @@ class EpisodeSpec:
 
 EPISODE_SETS: dict[str, dict] = {
     "small": {},
-    "large": {"family": "large", "houses": tuple(range(6000, 6040)), "min_geodesic_m": 8.0, "max_geodesic_m": 40.0,
+    "large": {"family": "large", "houses": tuple(range(6000, 6040)), "min_geodesic_m": 10.0, "max_geodesic_m": 40.0,
               "exclude_start_room": True},
 }
 

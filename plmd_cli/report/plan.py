@@ -28,7 +28,7 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.core.io import atomic_write_bytes
 from plmd_cli.diffusion.checkpoint import training_budget
 from plmd_cli.diffusion.config import TrainConfig
-from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL
+from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL, PAPER_BELIEF, PAPER_GOAL, default_diffuse
 from plmd_cli.report.specs import DEFAULT_DIFFUSE, DEFAULT_WEIGHTS, BenchNeed, EvalNeed, ModelSpec, NavNeed, weights_key
 
 KINDS = ("train", "evaluate", "benchmark", "navigate")
@@ -257,19 +257,18 @@ class Planner:
             d = self.report.default.spec
             name += "-plmd" + ("" if a.model == d else f"-{a.model.name(d)}")
             argv += ["--plmd", self.checkpoint(a.model, fills)]
-            if tuple(a.diffuse) != DEFAULT_DIFFUSE:
+            if tuple(a.diffuse) != default_diffuse(a.belief):
                 argv += ["--diffuse", f"{a.diffuse[0]},{a.diffuse[1]}"]
+            if tuple(a.diffuse) != DEFAULT_DIFFUSE:
                 name += f"-d{a.diffuse[0]}-{a.diffuse[1]}"
             if a.steps is not None:
                 argv += ["--diffuse-steps", str(a.steps)]
                 name += f"-s{a.steps}"
             if a.samples != 1:
                 argv += ["--plmd-samples", str(a.samples)]
-            if a.goal != DEFAULT_GOAL:
-                argv += ["--plmd-goal", a.goal]
+            if a.goal != PAPER_GOAL:
                 name += f"-{a.goal}"
-            if a.belief != DEFAULT_BELIEF:
-                argv += ["--plmd-belief", a.belief]
+            if a.belief != PAPER_BELIEF:
                 name += f"-{a.belief}"
             if not a.clustering:
                 argv.append("--no-clustering")
@@ -280,6 +279,9 @@ class Planner:
             if weights_key(a.weights) != weights_key(DEFAULT_WEIGHTS):
                 argv += ["--weights", ",".join(f"{w:g}" for w in weights_key(a.weights))]
                 name += "-w" + "-".join(f"{round(100 * w)}" for w in weights_key(a.weights))
+            # navigate's defaults are the product's plug-in; the paper's tables ask for the paper's
+            argv += ["--plmd-goal", a.goal] if a.goal != DEFAULT_GOAL else []
+            argv += ["--plmd-belief", a.belief] if a.belief != DEFAULT_BELIEF else []
         argv += ["--seed", str(self.cfg.seed), "--out", f"{self.runs}/{name}"]
         return self._nav_job(argv, "")
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from plmd_cli.diffusion.config import VARIANTS
 from plmd_cli.localize.cluster import ClusterWeights
-from plmd_cli.nav.plugin_options import DEFAULT_BELIEF, DEFAULT_GOAL
+from plmd_cli.nav.plugin_options import PAPER_BELIEF, PAPER_GOAL
 
 TASKS = ("on", "iin", "mron")
 TASK_LABELS = {"on": "ON", "iin": "IIN", "mron": "MRON"}
@@ -80,8 +80,9 @@ class AssistSpec:
     clustering: bool = True
     image_replacement: bool = False
     weights: tuple[float, float, float] = DEFAULT_WEIGHTS
-    goal: str = DEFAULT_GOAL  # how the belief steers (plmd_cli.nav.config.AssistConfig)
-    belief: str = DEFAULT_BELIEF
+    # The paper's tables ask for the paper's plug-in; `plmd report gain` shows the product's beside it.
+    goal: str = PAPER_GOAL  # how the belief steers (plmd_cli.nav.config.AssistConfig)
+    belief: str = PAPER_BELIEF
 
 
 @dataclass(frozen=True)

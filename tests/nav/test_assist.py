@@ -53,7 +53,7 @@ def _due(cfg, steps):
 def test_the_assist_runs_its_schedule(tiny_checkpoint, split_room):
     from plmd_cli.nav import assist
 
-    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), diffuse=(3, 4), steps=4)
+    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), goal="candidate", belief="chain", diffuse=(3, 4), steps=4)
     rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(semantics="gt", max_steps=30), cfg, scene=split_room)
     due = _due(cfg, rec["steps"])
     assert due[:2] == [3, 7]
@@ -66,7 +66,7 @@ def test_soft_probabilities_still_give_a_goal_candidate(tiny_categorical_checkpo
     """A categorical head's goal probability is nowhere near 1; candidates come from where it is
     likely relative to the rest of the map (a fixed 0.5 threshold once kept nothing)."""
     for clustering in (True, False):
-        cfg = AssistConfig(checkpoint=str(tiny_categorical_checkpoint), diffuse=(2, 5), steps=3, clustering=clustering)
+        cfg = AssistConfig(checkpoint=str(tiny_categorical_checkpoint), goal="candidate", belief="chain", diffuse=(2, 5), steps=3, clustering=clustering)
         rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(semantics="gt", max_steps=12), cfg,
                           scene=split_room)
         assert rec["plmd_calls"] >= 1 and rec["plmd_candidates"] >= 1, (clustering, rec)
@@ -74,14 +74,14 @@ def test_soft_probabilities_still_give_a_goal_candidate(tiny_categorical_checkpo
 
 @pytest.mark.parametrize("options", [dict(clustering=False), dict(image_replacement=True), dict(weights=(0.0, 1.0, 0.0))])
 def test_the_ablations_run(tiny_checkpoint, split_room, options):
-    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), diffuse=(2, 5), steps=3, **options)
+    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), goal="candidate", belief="chain", diffuse=(2, 5), steps=3, **options)
     rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(semantics="gt", max_steps=12), cfg, scene=split_room)
     assert rec["plmd_calls"] >= 1
 
 
 def test_mron_robots_each_run_their_own_assist(tiny_checkpoint):
     scene = room_scene(width=8.0, depth=3.0, objects=(("chair", 7.3, 1.5),))
-    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), diffuse=(1, 100), steps=2)
+    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), goal="candidate", belief="chain", diffuse=(1, 100), steps=2)
     rec = run_episode(episode(task="mron", starts=((0.5, 1.5, math.pi), (0.8, 1.0, math.pi))),
                       NavConfig(task="mron", strategy="fbe", semantics="gt", max_steps=3), cfg, scene=scene)
     assert rec["plmd_calls"] + rec["plmd_skipped"] == 2  # one scheduled call (t = 1) per robot
@@ -94,7 +94,7 @@ def test_run_json_names_the_checkpoint_and_its_weights(tiny_checkpoint, tmp_path
     from plmd_cli.nav.runner import RunSpec, run_document
 
     path = save_episodes(tmp_path / "e.json.gz", [episode()], "on")
-    cfg = AssistConfig(checkpoint=str(tiny_checkpoint))
+    cfg = AssistConfig(checkpoint=str(tiny_checkpoint), goal="candidate", belief="chain")
     doc = run_document(RunSpec(out=str(tmp_path / "r"), config=NavConfig(), assist=cfg), path, "x", 1)
     sha = json.loads((tiny_checkpoint / "config.json").read_text())["files"]["model.safetensors"]
     assert doc["plmd"]["checkpoint_sha256"] == sha and doc["plmd"]["diffuse"] == [100, 50] and doc["plmd"]["steps"] == 10  # the checkpoint's T: it names no default steps

@@ -32,7 +32,7 @@ def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
     write_checkpoint(root / "ckpt" / "plmd")
     runs = root / "runs"
     base = write_nav(runs, "fbe", "on", "fbe")
-    first = write_nav(runs, "fbe-plmd", "on", "fbe", plmd={"goal": "frontier", "belief": "first-step"})
+    first = write_nav(runs, "fbe-plmd", "on", "fbe", plmd={"goal": "frontier", "belief": "first-step", "diffuse": [25, 25]})
     chain = write_nav(runs, "fbe-plmd-chain", "on", "fbe", plmd={})
     oracle = write_nav(runs, "oracle", "on", "oracle-map")
     _set_episodes(base, [1, 0, 0, 1, 0, 1, 0, 0, 1, 0])  # 0.4

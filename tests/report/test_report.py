@@ -276,10 +276,11 @@ def test_plan_on_no_records_lists_every_cell_of_table_3(bare):
             "--steps 11500 --lr 0.0005 --supervision truth") in shells
     assert "plmd evaluate --data data/h60 --checkpoint ckpt/plmd --split val --out runs/eval-plmd" in shells
     assert "plmd evaluate --data data/h60 --checkpoint runs/ckpt-ir-sde --split val --out runs/eval-ir-sde" in shells
-    assert ("plmd navigate --task on --strategy prior --num-episodes 50 --plmd ckpt/plmd --no-clustering --seed 0 "
-            "--out runs/nav-on-prior-plmd-nocluster") in shells
-    assert ("plmd navigate --task mron --strategy mcoconav --num-episodes 50 --plmd runs/ckpt-ir-sde --seed 0 "
-            "--out runs/nav-mron-mcoconav-plmd-ir-sde") in shells
+    paper = "--plmd-goal candidate --plmd-belief chain"  # the paper's plug-in, not navigate's default
+    assert ("plmd navigate --task on --strategy prior --num-episodes 50 --plmd ckpt/plmd --no-clustering "
+            f"{paper} --seed 0 --out runs/nav-on-prior-plmd-nocluster") in shells
+    assert ("plmd navigate --task mron --strategy mcoconav --num-episodes 50 --plmd runs/ckpt-ir-sde "
+            f"{paper} --seed 0 --out runs/nav-mron-mcoconav-plmd-ir-sde") in shells
     assert not any("--image-replacement" in s and "--task iin" in s for s in shells)
     assert len(plan.jobs) == 2 + 3 + 5 * 3 - 1  # train, evaluate, navigate (no IIN image replacement)
     filled = {f for j in plan.jobs for f in j.fills}

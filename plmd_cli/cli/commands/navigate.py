@@ -86,7 +86,7 @@ def register(app: typer.Typer) -> None:
         episodes: Annotated[Optional[Path], typer.Option("--episodes", help="habitat episode file (.json.gz) to run; default: generate on held-out houses.")] = None,
         num_episodes: Annotated[Optional[int], typer.Option("--num-episodes", help="Episodes to generate (default 50), or the first N of --episodes.")] = None,
         scene_dir: Annotated[Optional[Path], typer.Option("--scene-dir", help="Folder of the episodes' scene files (or of scenes to generate episodes on).")] = None,
-        episode_set: Annotated[str, typer.Option("--episode-set", help="Generated episodes: small (houses 5000-5019, goals 1-30 m) or large (houses 6000-6039 of 150-400 m2, goals 8-40 m, never in the start room).")] = "small",
+        episode_set: Annotated[str, typer.Option("--episode-set", help="Generated episodes: small (houses 5000-5019, goals 1-30 m) or large (houses 6000-6039 of 150-400 m2, goals 10-40 m, never in the start room).")] = "small",
         houses: Annotated[Optional[str], typer.Option("--houses", help="Procedural house seeds to generate episodes on (default: the episode set's; never the training seeds 0-419).")] = None,
         robots: Annotated[int, typer.Option("--robots", help="MRON: robots per episode.")] = 2,
         out: Annotated[Optional[Path], typer.Option("--out", help="Run folder (resumed if it holds a partial run); default runs/nav-TASK-STRATEGY[-plmd].")] = None,
@@ -98,7 +98,7 @@ def register(app: typer.Typer) -> None:
         success_distance: Annotated[float, typer.Option("--success-distance", help="Metres to the nearest goal view point (all within 1 m of the goal, in view) that count as success; paper ON: 0.2.")] = 0.2,
         semantics: Annotated[str, typer.Option("--semantics", help="noisy (segmentation stand-in) or gt.")] = "noisy",
         iin_explorer: Annotated[str, typer.Option("--iin-explorer", help="iin: explore with fbe or prior.")] = "fbe",
-        diffuse: Annotated[str, typer.Option("--diffuse", help="PLMD schedule START,EVERY in global steps.")] = "100,50",
+        diffuse: Annotated[Optional[str], typer.Option("--diffuse", help="PLMD schedule START,EVERY in environment steps (default: 25,25 with the first-step belief, the paper's 100,50 with the chain).")] = None,
         diffuse_steps: Annotated[Optional[int], typer.Option("--diffuse-steps", help="PLMD sampling steps (default: the checkpoint's default steps; at most its T).")] = None,
         plmd_samples: Annotated[int, typer.Option("--plmd-samples", help="Completions per call (their per-cell vote and mean probabilities).")] = 1,
         plmd_goal: Annotated[str, typer.Option("--plmd-goal", help="How the belief steers: frontier (most goal probability per metre behind a frontier), blend (averaged with the strategy's frontier score) or candidate (the paper's: the likeliest place becomes a goal).")] = DEFAULT_GOAL,
@@ -140,13 +140,17 @@ def register(app: typer.Typer) -> None:
             ckpt = str(default_checkpoint_dir()) if plmd == DEFAULT_CHECKPOINT else plmd
             w = ClusterWeights.parse(weights)
             assist = AssistConfig(checkpoint=ckpt, goal=plmd_goal, belief=plmd_belief,
-                                  diffuse=_pair(diffuse, "--diffuse", ","), steps=diffuse_steps,
+                                  diffuse=_pair(diffuse, "--diffuse", ",") if diffuse else None, steps=diffuse_steps,
                                   samples=plmd_samples, clustering=not no_clustering, image_replacement=image_replacement,
                                   weights=(w.density, w.size, w.distance), device=device)
             from plmd_cli.diffusion.checkpoint import read_checkpoint_config
 
             # a missing or broken checkpoint, or too many steps for it, fails now, not at step 100
-            model_T = (read_checkpoint_config(ckpt).get("model") or {}).get("T")
+            model = read_checkpoint_config(ckpt).get("model") or {}
+            model_T = model.get("T")
+            if assist.belief == "first-step" and model.get("head", "image") != "categorical" \
+                    and model.get("variant") != "oneshot":
+                raise PlmdError(f"{ckpt} has an image head, which gives no first-step belief; add --plmd-belief chain.")
             if diffuse_steps is not None and isinstance(model_T, int) and diffuse_steps > model_T:
                 raise PlmdError(f"--diffuse-steps {diffuse_steps} exceeds the checkpoint's T = {model_T} ({ckpt}); "
                                 f"use at most {model_T}.")

@@ -16,6 +16,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from plmd_cli.nav.plugin_options import default_diffuse
 from plmd_cli.report.cells import Cell, Column, Row, Source, Table, mean_cell, rate_cell
 from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS
 
@@ -58,7 +59,7 @@ def plugin_label(run) -> str:
         extras.append(f"T={a.model.T}")
     if a.steps and a.steps != a.model.usual_steps:
         extras.append(f"{a.steps} steps")
-    if tuple(a.diffuse or ()) not in ((), (100, 50)):
+    if a.diffuse and tuple(a.diffuse) != default_diffuse(a.belief):
         extras.append(f"@{a.diffuse[0]},{a.diffuse[1]}")
     if not a.clustering:
         extras.append("no clustering")

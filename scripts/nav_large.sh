@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The README's navigation-gain table on the large episode set (houses 6000-6039 of the large
+# family, 150-400 m2, goals 10-40 m away and never in the start room): each strategy alone, with
+# the shipped plug-in (first-step belief, frontier values), with the paper's plug-in (chain, goal
+# candidate) and with the one-shot baseline's belief, and oracle-map, all on the same committed
+# episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
+# first), each resumes where it stopped, and N caps the episodes per row (rerun with a larger N to
+# extend a row: the first N episodes of a file are the N-episode set).
+#   scripts/nav_large.sh              every row
+#   ROWS="on-fbe on-fbe-plmd" scripts/nav_large.sh    only these rows
+set -euo pipefail
+export PATH="$(pwd)/.venv/bin:$PATH" OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+N=${N:-200}; N_MRON=${N_MRON:-$N}; WORKERS=${WORKERS:-2}; SEED=${SEED:-1}
+OUT=${OUT:-results/nav-large}
+ONESHOT=${ONESHOT:-checkpoints/oneshot-deep-h420}
+PAPER=(--plmd-goal candidate --plmd-belief chain)
+declare -A ROW=(
+  [on-fbe]="on --strategy fbe"
+  [on-fbe-plmd]="on --strategy fbe --plmd"
+  [on-prior]="on --strategy prior"
+  [on-prior-plmd]="on --strategy prior --plmd"
+  [on-oracle-map]="on --strategy oracle-map"
+  [mron-mcoconav]="mron --strategy mcoconav"
+  [mron-mcoconav-plmd]="mron --strategy mcoconav --plmd"
+  [mron-oracle-map]="mron --strategy oracle-map"
+  [on-fbe-plmd-paper]="on --strategy fbe --plmd ${PAPER[*]}"
+  [on-fbe-oneshot]="on --strategy fbe --plmd $ONESHOT"
+  [on-prior-oneshot]="on --strategy prior --plmd $ONESHOT"
+  [on-prior-plmd-paper]="on --strategy prior --plmd ${PAPER[*]}"
+  [on-fbe-plmd-chain]="on --strategy fbe --plmd --plmd-belief chain"
+  [on-prior-plmd-blend]="on --strategy prior --plmd --plmd-goal blend"
+  [mron-mcoconav-plmd-paper]="mron --strategy mcoconav --plmd ${PAPER[*]}"
+)
+ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mron-mcoconav-plmd mron-oracle-map
+       on-fbe-plmd-paper on-fbe-oneshot on-prior-oneshot on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend
+       mron-mcoconav-plmd-paper"
+for name in ${ROWS:-$ORDER}; do
+  set -- ${ROW[$name]}
+  task=$1; shift
+  n=$N; [[ $task == mron ]] && n=$N_MRON
+  echo "== $name ($n episodes)" >&2
+  plmd navigate --task "$task" --episodes "$OUT/episodes-$task/episodes.json.gz" --num-episodes "$n" --seed "$SEED" \
+    --workers "$WORKERS" "$@" --out "$OUT/$name"
+done
+plmd report gain --runs "$OUT"
