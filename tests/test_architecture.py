@@ -1,4 +1,4 @@
-"""The documented layering holds: every import in plmd_cli points down the stack (README, Layout).
+"""The documented layering holds: every import in plmd_cli points down the stack (docs/layout.md).
 
 core -> labelmap -> world -> mapping -> data -> diffusion -> localize -> nav -> report -> cli.
 A module may import its own layer and any layer below it, never one above; torch and habitat_sim

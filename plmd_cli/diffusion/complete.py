@@ -69,7 +69,7 @@ def decide_mode(small: np.ndarray, label_probs: np.ndarray, obstacle_threshold: 
     category) where their summed probability is at least θ and the most likely other one (outside,
     free) elsewhere. Blocking cells are the rarer class, so an IoU-optimal decision sits below 0.5:
     θ = 0.25 (chosen on training houses) lifts the shipped model's obstacle IoU on the held-out
-    houses from 0.35 to 0.40, and costs 1.8 dB of PSNR (results/eval-thr25): a map for planning
+    houses from 0.35 to 0.40, and costs 1.8 dB of PSNR (experiments/eval-thr25): a map for planning
     around obstacles, not the default."""
     if obstacle_threshold is None:
         decided = label_probs.argmax(1)
@@ -167,7 +167,7 @@ class Completer:
         mean over that many rotations and flips of the input (DIHEDRAL_VIEWS), each turned back.
         The nets were trained on rotated and flipped maps, so every view is an input they know;
         where they are not equivariant the mean keeps what the views agree on (8 views: +0.17 dB,
-        +0.015 mIoU for the shipped model's mode on the held-out houses, benchmarks/tta_probe.py).
+        +0.015 mIoU for the shipped model's mode on the held-out houses, experiments/probes/tta_probe.py).
         A sample (a diffusion model's labels) is one chain in the input's own view either way."""
         check_choice("crop", crop, CROPS)
         check_choice("precision", precision, PRECISIONS)
@@ -361,7 +361,7 @@ class Completer:
 
     def view_beliefs(self, small: np.ndarray, seeds: list[int], views, steps: int | None = None) -> list[np.ndarray]:
         """first_step_beliefs of each (quarter turns, flip) view of the grids, turned back to the
-        input's frame: what `views` averages (benchmarks/tta_probe.py scores several counts)."""
+        input's frame: what `views` averages (experiments/probes/tta_probe.py scores several counts)."""
         return [unview(self.first_step_beliefs(view_of(small, turns, flip), seeds, steps), turns, flip)
                 for turns, flip in views]
 

@@ -26,7 +26,7 @@ T_SAMPLINGS = ("uniform", "late", "late-end")
 # Learning rate over a stage's steps: "constant", or "cosine" from --lr down to 0 at the last
 # step. A constant rate leaves the weights bouncing around the minimum; annealing it settles
 # them (measured 2026-12-22: a 1,500-step cosine anneal lifted both shipped models by ~0.3 dB,
-# where 1,000 more steps at the constant rate gained 0.015 dB; see the default's MODEL_CARD).
+# where 1,000 more steps at the constant rate gained 0.015 dB; see checkpoints/plmd-deep-h420/HISTORY.md).
 LR_DECAYS = ("constant", "cosine")
 SAMPLERS = ("sde", "ode")  # reverse SDE (stochastic) or probability-flow ODE
 CROPS = ("auto", "content", "none")  # how Completer frames a map (see diffusion/complete.py)

@@ -14,7 +14,7 @@ learned model's, and picks its goal as it picks theirs (the disc of most goal pr
 - `walls_oracle` draws the room types shuffled among the house's rooms in every redraw: it knows
   every unseen wall and door, but not which room is the bedroom.
 
-benchmarks/goal_ceiling.py adds a third (the seen rooms' types kept) and draws trials. Measured on
+experiments/probes/goal_ceiling.py adds a third (the seen rooms' types kept) and draws trials. Measured on
 the 12 held-out houses (32 redraws): goal hits 0.684 and 0.306 (the shipped nets 0.164 / 0.190,
 chance 0.086); the maps' obstacle IoU 0.54 and 0.36 (the shipped model's mode 0.35): furniture is
 about two thirds of the blocked cells, and the walls oracle's mean map keeps little of it.
