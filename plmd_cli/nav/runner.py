@@ -117,6 +117,13 @@ def run_document(spec: RunSpec, episodes_path: Path, scene_set: str, num_episode
     }
 
 
+def _without_limit(doc: dict) -> dict:
+    """A run document less its episode count: the first N episodes of a file are the N-episode set,
+    so a run may be extended (or cut short) with another --num-episodes and keep its records."""
+    config = {k: v for k, v in (doc.get("config") or {}).items() if k != "limit"}
+    return {**doc, "config": config}
+
+
 def _no_progress(n: int = 1, status: str | None = None) -> None:
     return None
 
@@ -144,7 +151,7 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
             old = json.loads(run_json.read_text())
         except ValueError:
             old = {}
-        changed = changed_settings(old, doc, ignore=VOLATILE)
+        changed = changed_settings(_without_limit(old), _without_limit(doc), ignore=VOLATILE + ("num_episodes",))
         if changed:
             raise PlmdError(f"{folder} holds a navigation run with other settings ({changed}); use another --out, "
                             "or delete it to start over.")

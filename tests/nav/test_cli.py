@@ -107,6 +107,17 @@ def test_other_settings_in_the_same_folder_are_refused(reference, house_dir, epi
     assert code == 1 and "other settings" in err and "seed: " in err and "9 here" in " ".join(err.split())
 
 
+def test_a_run_is_extended_with_a_larger_episode_count(reference, house_dir, episodes_file, tmp_path, cli):
+    out = tmp_path / "grow"
+    first = cli("navigate", "--episodes", episodes_file, "--num-episodes", "2", *_args(house_dir), "--out", out, "--json")
+    assert first.code == 0, first.err
+    more = cli("navigate", "--episodes", episodes_file, "--num-episodes", "4", *_args(house_dir), "--out", out, "--json")
+    assert more.code == 0, more.err
+    result = json.loads(more.out)
+    assert result["ran"] == 2 and result["resumed"] == 2 and result["summary"]["episodes"] == 4
+    assert _strip(read_jsonl(out / "episodes.jsonl")) == _strip(read_jsonl(reference[0] / "episodes.jsonl"))
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--strategy", "teleport"], "--strategy 'teleport' is unknown"),
     (["--strategy", "iin"], "is for IIN, not ON"),
