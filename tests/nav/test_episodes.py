@@ -130,3 +130,23 @@ def test_scene_ids_resolve_like_habitat_paths(tmp_path):
         resolve_scene("unknown.glb", None)
     assert scene_set_id(house_seeds=range(5000, 5020)) == "houses:5000-5019"
     assert scene_set_id(scene_ids=["house-005001", "house-005000"]) == "houses:5000-5001"
+
+
+def test_the_large_set_starts_outside_every_goal_room():
+    from plmd_cli.labelmap import load_palette
+
+    palette = load_palette("plmd")
+    from plmd_cli.nav.generate import episode_set, generate_episodes
+    from plmd_cli.nav.scenes import load_scene_source, resolve_scene
+
+    spec = episode_set("large", num_episodes=2, houses=(6000, 6001))
+    episodes, _goals = generate_episodes(spec)
+    assert spec.scene_set() == "houses:large:6000-6001"
+    for ep in episodes:
+        assert ep.scene_id.startswith("house-large-") and 10.0 <= ep.geodesic_distance <= 40.0
+        scene = load_scene_source(resolve_scene(ep.scene_id, None))
+        start = scene.room_map[scene.grid.world_to_cell(ep.starts[0].x, ep.starts[0].y)]
+        k = palette.find_category(ep.object_category)
+        goal_rooms = {i.room for i in scene.instances if i.category and palette.find_category(i.category) == k}
+        assert goal_rooms
+        assert start >= 0 and scene.room_names[start] not in goal_rooms

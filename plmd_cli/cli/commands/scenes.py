@@ -26,8 +26,10 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the house JSON files.")],
         count: Annotated[int, typer.Option("--count", "-n", help="Number of houses.", min=1)] = 10,
         seed: SeedOpt = 0,
-        min_area: Annotated[float, typer.Option("--min-area", help="Smallest footprint, m2.")] = 40.0,
-        max_area: Annotated[float, typer.Option("--max-area", help="Largest footprint, m2.")] = 250.0,
+        family: Annotated[Optional[str], typer.Option("--family", help="A named house family (default: 40-250 m2, 2-10 rooms; large: 150-400 m2, up to 16 rooms, the large episode set's); sets the area and room options.")] = None,
+        min_area: Annotated[Optional[float], typer.Option("--min-area", help="Smallest footprint, m2 (default 40, or the family's).")] = None,
+        max_area: Annotated[Optional[float], typer.Option("--max-area", help="Largest footprint, m2 (default 250, or the family's).")] = None,
+        max_rooms: Annotated[Optional[int], typer.Option("--max-rooms", help="Most rooms a house is cut into (default 10, or the family's).")] = None,
         shape: Annotated[Optional[str], typer.Option("--shape", help="rect, L or U (default: random).")] = None,
         overwrite: Annotated[bool, typer.Option("--overwrite", help="Rewrite houses that already exist.")] = False,
         json_output: JsonOpt = False,
@@ -38,7 +40,11 @@ def register(app: typer.Typer) -> None:
 
         if out.exists() and not out.is_dir():
             raise PlmdError(f"--out {out} is a file; give a folder for the house JSON files.")
-        options = {"min_area": min_area, "max_area": max_area, "shape": shape}
+        from plmd_cli.world.families import family_options
+
+        options = {"min_area": 40.0, "max_area": 250.0, "max_rooms": 10} | (family_options(family) if family else {})
+        given = {"min_area": min_area, "max_area": max_area, "max_rooms": max_rooms}
+        options |= {k: v for k, v in given.items() if v is not None} | {"shape": shape}
         generate_house(seed, **options, furnish=False)  # validates the options before any work
         out.mkdir(parents=True, exist_ok=True)
         # hidden, so a folder of houses holds only scenes (plmd collect --scene-dir loads every file)
