@@ -147,20 +147,15 @@ class PlmdAssist:
         min_reach = robot.config.explore.min_goal_distance_m / robot.grid.metres_per_pixel
         return frontier_values(pieces, reach, goal_p, unknown, blocked, robot.grid.metres_per_pixel, min_reach)
 
-    def plan_values(self, robot, plan, front: np.ndarray, planner) -> tuple[list[np.ndarray], list[FrontierValue]]:
-        """(the frontier pieces of a window mask in full-grid cells, their values) on one Plan."""
+    def choose_frontier(self, robot, plan, front: np.ndarray, planner) -> tuple[int, int] | None:
+        """The cell of the frontier (of a Plan's window mask) with the most goal probability per
+        metre, or None (no belief yet, or no mass behind any frontier: the strategy's own rule)."""
         local = frontier_pieces(front, 1)
         src = np.zeros(plan.traversible.shape, dtype=bool)
         src[plan.agent_rc] = True
         dist = planner.distance_to(plan.traversible, src)
         pieces = [p + (plan.window.r0, plan.window.c0) for p in local]
-        return pieces, self.frontier_values(robot, pieces, [dist[p[:, 0], p[:, 1]] for p in local])
-
-    def choose_frontier(self, robot, plan, front: np.ndarray, planner) -> tuple[int, int] | None:
-        """The cell of the frontier with the most goal probability per metre, or None (no belief
-        yet, or no mass behind any frontier: the strategy's own rule decides)."""
-        _pieces, values = self.plan_values(robot, plan, front, planner)
-        top = best(values)
+        top = best(self.frontier_values(robot, pieces, [dist[p[:, 0], p[:, 1]] for p in local]))
         return None if top is None else top.cell
 
     # ---- a candidate's end -------------------------------------------------------------------------
