@@ -23,14 +23,12 @@ import math
 import numpy as np
 
 from plmd_cli.labelmap import UNKNOWN, tensor_to_labels
-from plmd_cli.mapping.frontier import frontier_mask
+from plmd_cli.mapping.frontier import frontier_mask, frontier_pieces
 from plmd_cli.mapping.planner import known_window
-from plmd_cli.nav.belief import best as best_value
-from plmd_cli.nav.belief import shares
+from plmd_cli.nav.belief import best as best_value, shares
 from plmd_cli.nav.cooccurrence import categories_near, load_cooccurrence
 from plmd_cli.nav.robot import EXPLORE, Target
 from plmd_cli.nav.strategies.base import Strategy
-from plmd_cli.mapping.frontier import frontier_pieces
 
 
 class Coordinator:
