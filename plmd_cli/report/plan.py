@@ -7,10 +7,14 @@ resumable because the commands are: navigate and evaluate skip finished episodes
 training command is planned from the checkpoint folder's own state (--resume where a stage began).
 
 Training budget: every ablation checkpoint gets the default checkpoint's recipe and steps, read
-from its config.json `training` section (data, batch, learning rate, supervision, ...). A variant
-with two networks trains both stages for as many steps as the default's stages; a variant with one
-network (ir-sde, no-obstacle) trains it for the default's two stages together, so every variant
-gets the same number of updates.
+from its config.json `training` section (data, net size, head, batch, learning rate, supervision,
+...). A variant with two networks trains both stages for as many steps as the default's stages; a
+variant with one network (ir-sde, no-obstacle) trains it for the default's two stages together, so
+every variant gets the same number of updates. The shipped default took ~5.4 h of this project's
+CPU (a fine-tune and an anneal on top of its first run); scripts/variant_queue.py trains every row
+and a PLMD reference on one reduced budget instead, and `plmd report ... --checkpoint` that
+reference makes it the default whose budget a plan copies. Evaluations score the first folder of a
+comma-separated --data (plmd evaluate reads one dataset; the default's first holds its val houses).
 """
 
 from __future__ import annotations
@@ -80,6 +84,7 @@ class Planner:
         dm = report.default
         self.training = (dm.config or {}).get("training") or {}
         self.data = cfg.data or self.training.get("dataset")
+        self.eval_data = str(self.data).split(",")[0] if self.data else None  # evaluate reads one dataset
         if "init_from" in self.training:
             self.notes.append(f"the default checkpoint {dm.path} is a fine-tune (of the weights then at {self.training['init_from']['checkpoint']}): "
                               "planned checkpoints get its whole step budget but the fine-tune's data and settings "
@@ -137,7 +142,10 @@ class Planner:
         return steps.get("obstacle", 0), steps.get("semantic", 0), seconds
 
     def _recipe(self) -> list[str]:
-        recorded = self.training.get("train_config") or {}
+        recorded = dict(self.training.get("train_config") or {})
+        # plmd train records the model's settings (arch, head, default_steps, ...) nested under "model"
+        nested = recorded.pop("model", None)
+        recorded = {**(nested if isinstance(nested, dict) else {}), **recorded}
         defaults = TrainConfig.flat_defaults()
         args = []
         for key in RECIPE:
@@ -196,14 +204,14 @@ class Planner:
         if isinstance(need, EvalNeed) and need.variant == "oneshot":
             # The learned baseline alone (--variants oneshot): the other rows need not be rescored.
             ckpt = self.checkpoint(need.model, fills)
-            argv = ["plmd", "evaluate", "--data", str(self.data or "DATA"), "--oneshot", ckpt, "--variants", "oneshot",
+            argv = ["plmd", "evaluate", "--data", str(self.eval_data or "DATA"), "--oneshot", ckpt, "--variants", "oneshot",
                     "--split", "val", "--out", f"{self.runs}/eval-oneshot"]
             if self.cfg.pairs:
                 argv += ["--limit", str(self.cfg.pairs)]
             self._add(Job("evaluate", argv, note="the one-shot baseline on the same val pairs"), fills)
         elif isinstance(need, EvalNeed):
             ckpt = self.checkpoint(need.model, fills)
-            argv = ["plmd", "evaluate", "--data", str(self.data or "DATA"), "--checkpoint", ckpt, "--split", "val",
+            argv = ["plmd", "evaluate", "--data", str(self.eval_data or "DATA"), "--checkpoint", ckpt, "--split", "val",
                     "--out", f"{self.runs}/eval-{need.model.name(self.report.default.spec)}"]
             argv += self._eval_settings(need.model)
             if self.cfg.pairs:

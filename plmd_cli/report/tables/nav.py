@@ -9,7 +9,10 @@ entering --plan unless a record for it exists.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
+from plmd_cli.core.errors import PlmdError
+from plmd_cli.diffusion.checkpoint import read_checkpoint_config, training_budget
 from plmd_cli.report.cells import Column, Row, Table
 from plmd_cli.report.select import Context
 from plmd_cli.report.specs import (
@@ -86,6 +89,57 @@ def _with_psnr(ctx: Context, task: str, spec: NavSpec, model: ModelSpec, prefix:
             prefix + "psnr": ctx.eval_cell("plmd", PSNR, model)}
 
 
+def _checkpoint_config(ctx: Context, sha: str) -> dict | None:
+    """The config.json of the checkpoint with these weights: a folder under the runs folder, else
+    the folder a record names (tried as records.py anchors it), if it still holds them."""
+    for ident in ctx.records.checkpoints.values():
+        if ident.get("checkpoint_sha256") == sha:
+            return ident["config"]
+    root = ctx.records.root
+    paths = [r.assist.model.path for r in ctx.records.nav if r.assist and r.assist.model.sha256 == sha]
+    paths += [m.path for e in ctx.records.evals for m in e.models.values() if m.sha256 == sha]
+    for path in dict.fromkeys(p for p in paths if p):
+        p = Path(path)
+        for cand in [p] if p.is_absolute() else [p, root / p, root.parent / p]:
+            try:
+                cfg = read_checkpoint_config(cand)
+            except PlmdError:
+                continue
+            if cfg.get("files", {}).get("model.safetensors") == sha:
+                return cfg
+    return None
+
+
+def budget_note(ctx: Context, table: Table) -> None:
+    """Note each model row's training budget (the updates behind each of its networks, from its
+    checkpoint's config.json), and whether the rows had the same: only then are they like with
+    like. Rows of one checkpoint are named together; nothing is noted below two known budgets."""
+    by_sha: dict[str, list[str]] = {}
+    for row in table.rows:
+        sha = next((c.source.checkpoint for c in row.cells.values() if c.source and c.source.checkpoint), None)
+        if sha:
+            by_sha.setdefault(sha, []).append(row.labels[0])
+    known = []
+    for sha, labels in by_sha.items():
+        cfg = _checkpoint_config(ctx, sha)
+        steps = training_budget(cfg)[0] if cfg else {}
+        if steps:
+            known.append((" / ".join(labels), steps))
+    if len(known) < 2:
+        return
+    parts = [f"{label} {' + '.join(f'{steps[s]:,}' for s in ('obstacle', 'semantic') if s in steps)}"
+             for label, steps in known]
+    totals = sorted({sum(steps.values()) for _, steps in known})
+    text = ("Training budget (updates of obstacle + semantic network, or of the one network; each checkpoint's "
+            "config.json): " + "; ".join(parts))
+    if len(totals) == 1:
+        text += ": the same for every row."
+    else:
+        text += (f": unequal ({' vs '.join(f'{t:,}' for t in totals)} updates), so not like with like; "
+                 "scripts/variant_queue.py trains every row and a PLMD reference on one budget (docs/report/README.md).")
+    table.notes.append(text)
+
+
 def diffusion(ctx: Context, task: str = "mron") -> Table:
     strategy = ctx.base(task)
     columns = sr_spl((), "") + [Column("psnr", "PSNR", (), "mean", 2)]
@@ -97,6 +151,7 @@ def diffusion(ctx: Context, task: str = "mron") -> Table:
                          ("PLMD", ctx.default_model)):
         spec = NavSpec(task, strategy, assist(ctx, model=model))
         table.rows.append(Row((label,), _with_psnr(ctx, task, spec, model, "")))
+    budget_note(ctx, table)
     return table
 
 
@@ -123,6 +178,7 @@ def ablations(ctx: Context) -> Table:
             spec = NavSpec(task, ctx.base(task), assist(ctx, model=model, **changes))
             cells.update(_with_psnr(ctx, task, spec, model, f"{task}_", planned))
         table.rows.append(Row((label,), cells))
+    budget_note(ctx, table)
     return table
 
 
@@ -219,5 +275,6 @@ def network(ctx: Context, task: str = "iin") -> Table:
     for fusion, label in FUSIONS:
         model = replace(ctx.default_model, fusion=fusion)
         table.rows.append(Row((label,), _time_cells(ctx.nav_cells(NavSpec(task, strategy, assist(ctx, model=model))))))
+    budget_note(ctx, table)
     return table
 
