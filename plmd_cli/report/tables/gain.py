@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 
@@ -46,11 +47,19 @@ def mcnemar_p(a: list[bool], b: list[bool]) -> float:
     return min(1.0, 2 * tail)
 
 
-def plugin_label(run) -> str:
-    """What assisted a run: the model (PLMD or the one-shot baseline), the belief and the goal rule."""
+SHIPPED_ONESHOT = "oneshot-deep-h420"
+
+
+def plugin_label(run, default_sha: str | None = None) -> str:
+    """What assisted a run: the model (PLMD or the one-shot baseline, named by its folder unless it
+    is a shipped one), the belief and the goal rule."""
     a = run.assist
     variant = a.model.variant or "?"
     model = "one-shot" if variant == "oneshot" else ("PLMD" if variant == "plmd" else variant)
+    folder = Path(a.model.path or "").name
+    shipped = a.model.sha256 == default_sha if variant != "oneshot" else folder == SHIPPED_ONESHOT
+    if folder and not shipped:
+        model += f" {folder}"
     belief = "one call" if variant == "oneshot" else ("first step" if a.belief == "first-step" else "chain")
     extras = []
     if a.model.fusion and a.model.fusion != "spade" and variant != "oneshot":
@@ -103,7 +112,7 @@ def gain(ctx) -> Table:
             table.rows.append(Row((name, STRATEGY_LABELS.get(base.strategy, base.strategy)), _plain(base), rule=first))
             first = False
             for run in assisted:
-                table.rows.append(Row((name, "  " + plugin_label(run)), _paired(run, base, oracle)))
+                table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), _paired(run, base, oracle)))
         if oracle is not None and not first:
             table.rows.append(Row((name, STRATEGY_LABELS[ORACLE]), _plain(oracle)))
     if not table.rows:
