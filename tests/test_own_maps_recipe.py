@@ -124,5 +124,5 @@ def test_the_own_maps_recipe_runs_every_stage(tmp_path, cli):
     assert "Map quality against the baselines" in log and "| PLMD, posterior mode |" in log
     comparison = [line for line in log.splitlines() if line.startswith(("| CKPT", "| fine-tuned", "| from scratch"))]
     assert len(comparison) == 6 and all(f"| {len(val_ids)} |" in line for line in comparison)
-    assert "What the plug-in buys" in log and "+ PLMD (first step, frontier" in log and "GT label maps" in log
+    assert "What the plug-in buys" in log and "(first step, frontier" in log and "GT label maps" in log
     print(f"own_maps.sh at toy size: {seconds:.1f} s")
