@@ -35,4 +35,10 @@ step "5. map quality on the held-out house against the baselines"
 rm -rf "$OUT/eval"  # a fresh score each run: a folder left by another plmd version would be refused
 plmd evaluate --data "$OUT/data" --checkpoint "$CKPT" --split val --limit 6 --steps 25 --out "$OUT/eval"
 
-echo "demo outputs in $OUT: house-001000.png, partial.png, completed.png, goal_overlay.png, eval/grid.png" >&2
+step "6. ObjectNav on held-out houses with and without the plug-in, paired episode by episode"
+rm -rf "$OUT/nav"
+plmd navigate --task on --strategy fbe --num-episodes 3 --max-steps 200 --out "$OUT/nav/fbe" --json >/dev/null
+plmd navigate --task on --strategy fbe --plmd "$CKPT" --num-episodes 3 --max-steps 200 --out "$OUT/nav/fbe-plmd" --json >/dev/null
+plmd report gain --runs "$OUT/nav" --checkpoint "$CKPT"
+
+echo "demo outputs in $OUT: house-001000.png, partial.png, completed.png, goal_overlay.png, eval/grid.png, nav/" >&2
