@@ -2,7 +2,8 @@
 # The README's navigation-gain table on the large episode set (houses 6000-6039 of the large
 # family, 150-400 m2, goals 10-40 m away and never in the start room): each strategy alone, with
 # the shipped plug-in (first-step belief, frontier values), with the paper's plug-in (chain, goal
-# candidate) and with the one-shot baseline's belief, and oracle-map, all on the same committed
+# candidate), with the one-shot baseline's belief, with the uniform control (the frontier rule on a
+# belief that knows nothing: what the rule buys without a model), and oracle-map, all on the same committed
 # episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
 # first), each resumes where it stopped, and N caps the episodes per row (rerun with a larger N to
 # extend a row: the first N episodes of a file are the N-episode set).
@@ -30,10 +31,13 @@ declare -A ROW=(
   [on-fbe-plmd-chain]="on --strategy fbe --plmd --plmd-belief chain"
   [on-prior-plmd-blend]="on --strategy prior --plmd --plmd-goal blend"
   [mron-mcoconav-plmd-paper]="mron --strategy mcoconav --plmd ${PAPER[*]}"
+  [on-fbe-uniform]="on --strategy fbe --plmd --plmd-belief uniform"
+  [on-prior-uniform]="on --strategy prior --plmd --plmd-belief uniform"
+  [mron-mcoconav-uniform]="mron --strategy mcoconav --plmd --plmd-belief uniform"
 )
 ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mron-mcoconav-plmd mron-oracle-map
-       on-fbe-plmd-paper on-fbe-oneshot on-prior-oneshot on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend
-       mron-mcoconav-plmd-paper"
+       on-fbe-oneshot on-fbe-plmd-paper mron-mcoconav-uniform on-prior-uniform on-fbe-uniform on-prior-oneshot
+       on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend mron-mcoconav-plmd-paper"
 for name in ${ROWS:-$ORDER}; do
   set -- ${ROW[$name]}
   task=$1; shift

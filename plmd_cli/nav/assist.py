@@ -66,6 +66,27 @@ def checkpoint_provenance(config: AssistConfig) -> dict:
             "image_replacement": config.image_replacement, "weights": list(config.weights)}
 
 
+UNIFORM_MARGIN = 0.25  # the Completer's crop margin: the control spreads its mass over the same window
+
+
+def uniform_belief(labels: np.ndarray, goal_index: int, n: int) -> np.ndarray:
+    """The control belief (n, H, W): the goal equally likely in every unknown cell of the square
+    around the observed cells grown by UNIFORM_MARGIN of their extent (the window a completion
+    covers), nothing elsewhere; no model is called."""
+    probs = np.zeros((n, *labels.shape), np.float32)
+    rows, cols = np.nonzero(labels != UNKNOWN)
+    if rows.size == 0:
+        return probs
+    side = max(rows.max() - rows.min(), cols.max() - cols.min()) + 1
+    pad = int(np.ceil(side * UNIFORM_MARGIN))
+    top, left = (rows.min() + rows.max() + 1 - side) // 2 - pad, (cols.min() + cols.max() + 1 - side) // 2 - pad
+    r0, c0, r1, c1 = max(0, top), max(0, left), top + side + 2 * pad, left + side + 2 * pad
+    window = np.zeros(labels.shape, dtype=bool)
+    window[r0:r1, c0:c1] = True
+    probs[goal_index] = (window & (labels == UNKNOWN)).astype(np.float32)
+    return probs
+
+
 class PlmdAssist:
     def __init__(self, config: AssistConfig, robot, seed: int) -> None:
         self.config = config
@@ -89,7 +110,8 @@ class PlmdAssist:
             self.skipped += 1
             return
         # loading the model (once per process) is not the plug-in's per-episode cost: not timed
-        completer = get_completer(self.config.checkpoint, self.config.device, robot.palette)
+        completer = None if self.config.belief == "uniform" else \
+            get_completer(self.config.checkpoint, self.config.device, robot.palette)
         t0 = time.perf_counter()
         self._complete(robot, completer)
         self.seconds += time.perf_counter() - t0
@@ -104,7 +126,9 @@ class PlmdAssist:
         cfg = self.config
         labels = robot.labels()
         seed = self.seed * 64 + self.calls
-        if cfg.belief == "first-step":
+        if cfg.belief == "uniform":
+            done, probs = labels.copy(), uniform_belief(labels, robot.goal.index, robot.palette.n)
+        elif cfg.belief == "first-step":
             (done,) = completer.beliefs([labels], steps=cfg.steps, seed=seed)
             done, probs = done.labels, done.probabilities
         else:

@@ -175,8 +175,10 @@ class AssistConfig:
             _bad(f"--plmd-goal must be one of {', '.join(GOAL_RULES)} (got {self.goal!r}).")
         if self.belief not in BELIEFS:
             _bad(f"--plmd-belief must be one of {', '.join(BELIEFS)} (got {self.belief!r}).")
-        if self.belief == "first-step" and self.samples != 1:
-            _bad("--plmd-samples needs --plmd-belief chain: a first-step belief draws no sample.")
+        if self.belief != "chain" and self.samples != 1:
+            _bad("--plmd-samples needs --plmd-belief chain: only the chain draws samples.")
+        if self.belief == "uniform" and self.goal == "candidate":
+            _bad("--plmd-belief uniform is the frontier rule's control; it makes no goal candidate (use --plmd-goal frontier).")
         if self.goal != "candidate" and not self.clustering:
             _bad("--no-clustering is an ablation of the goal candidate; add --plmd-goal candidate.")
         if self.diffuse is None:

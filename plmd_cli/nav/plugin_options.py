@@ -8,7 +8,9 @@ step's belief, every 25 steps, which measured better on the large episode set (`
 """
 
 GOAL_RULES = ("frontier", "blend", "candidate")  # how the belief steers (AssistConfig.goal)
-BELIEFS = ("first-step", "chain")  # where the belief comes from (AssistConfig.belief)
+# where the belief comes from (AssistConfig.belief); "uniform" is the control: every unknown cell
+# near the mapped part equally likely, no model, so a gain it shares is the rule's, not the model's
+BELIEFS = ("first-step", "chain", "uniform")
 
 PAPER_GOAL, PAPER_BELIEF = "candidate", "chain"
 DEFAULT_GOAL, DEFAULT_BELIEF = "frontier", "first-step"
@@ -17,4 +19,4 @@ DEFAULT_GOAL, DEFAULT_BELIEF = "frontier", "first-step"
 def default_diffuse(belief: str) -> tuple[int, int]:
     """Diffuse@[start, every] when none is given: a first-step belief costs about one planner step,
     so it is read from step 25 on, every 25 steps; a chain keeps the paper's [100, 50]."""
-    return (25, 25) if belief == "first-step" else (100, 50)
+    return (100, 50) if belief == "chain" else (25, 25)

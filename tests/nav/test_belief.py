@@ -128,3 +128,30 @@ def test_mcoconav_robots_read_their_beliefs(categorical_checkpoint, monkeypatch)
     rec = run_episode(episode(task="mron", starts=((1.0, 3.0, math.pi), (1.0, 1.0, 0.0))),
                       NavConfig(task="mron", strategy="mcoconav", semantics="gt", max_steps=30), cfg, scene=scene)
     assert rec["plmd_calls"] >= 2 and asked
+
+
+def test_the_uniform_control_spreads_the_goal_over_the_completion_window():
+    from plmd_cli.labelmap import FREE, UNKNOWN
+    from plmd_cli.nav.assist import uniform_belief
+
+    labels = np.full((100, 100), UNKNOWN, dtype=np.int16)
+    labels[40:60, 40:60] = FREE  # 20 cells seen: the window grows by 5 on each side
+    probs = uniform_belief(labels, 2, 5)
+    assert probs.shape == (5, 100, 100) and probs[[0, 1, 3, 4]].sum() == 0
+    assert probs[2, 35:65, 35:65].sum() == 30 * 30 - 20 * 20 and probs[2].sum() == probs[2, 35:65, 35:65].sum()
+    assert not probs[2, 40:60, 40:60].any()  # seen cells hold no goal mass
+
+
+def test_the_uniform_control_calls_no_model(monkeypatch):
+    from plmd_cli.nav import assist
+    from plmd_cli.nav.config import AssistConfig, NavConfig
+    from plmd_cli.nav.episode import run_episode
+    from tests.nav.worlds import episode, room_scene
+
+    monkeypatch.setattr(assist, "get_completer", lambda *a, **k: pytest.fail("the control loaded a model"))
+    scene = room_scene(width=6.0, depth=4.0, objects=(("chair", 5.0, 3.2),), split_at=3.0, door=(0.2, 1.4))
+    cfg = AssistConfig(checkpoint="/nonexistent", belief="uniform", diffuse=(2, 5))
+    rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(semantics="gt", max_steps=20), cfg, scene=scene)
+    assert rec["plmd_calls"] >= 1 and rec["plmd_candidates"] == 0
+    with pytest.raises(Exception, match="control"):
+        AssistConfig(checkpoint="x", belief="uniform", goal="candidate")

@@ -61,6 +61,8 @@ def plugin_label(run, default_sha: str | None = None) -> str:
     if folder and not shipped:
         model += f" {folder}"
     belief = "one call" if variant == "oneshot" else ("first step" if a.belief == "first-step" else "chain")
+    if a.belief == "uniform":  # the control: no model was called
+        return f"+ uniform belief (control, {a.goal})"
     extras = []
     if a.model.fusion and a.model.fusion != "spade" and variant != "oneshot":
         extras.append(f"{a.model.fusion} fusion")
