@@ -35,6 +35,8 @@ def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
     first = write_nav(runs, "fbe-plmd", "on", "fbe", plmd={"goal": "frontier", "belief": "first-step", "diffuse": [25, 25]})
     chain = write_nav(runs, "fbe-plmd-chain", "on", "fbe", plmd={})
     oracle = write_nav(runs, "oracle", "on", "oracle-map")
+    control = write_nav(runs, "fbe-uniform", "on", "fbe", plmd={"goal": "frontier", "belief": "uniform", "diffuse": [25, 25]})
+    _set_episodes(control, [1, 1, 0, 1, 0, 1, 0, 0, 1, 0])  # 0.5: the rule alone buys one of the three wins
     _set_episodes(base, [1, 0, 0, 1, 0, 1, 0, 0, 1, 0])  # 0.4
     _set_episodes(first, [1, 1, 1, 1, 0, 1, 0, 1, 1, 0], skipped=("ep010",))  # 0.7: 3 wins, 0 losses
     _set_episodes(chain, [1, 0, 0, 1, 0, 1, 0, 0, 0, 0])  # 0.3: 1 loss
@@ -43,7 +45,8 @@ def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
     assert r.code == 0, r.err
     (table,) = json.loads(r.out)["tables"]
     rows = {row["labels"][1].strip(): row["cells"] for row in table["rows"]}
-    assert set(rows) == {"FBE", "+ PLMD (first step, frontier)", "+ PLMD (chain, candidate)", "GT label maps"}
+    assert set(rows) == {"FBE", "+ PLMD (first step, frontier)", "+ PLMD (chain, candidate)", "GT label maps",
+                         "+ uniform belief (control, frontier)"}
     fr = rows["+ PLMD (first step, frontier)"]
     assert fr["dsr"]["value"] == pytest.approx(0.3) and fr["dsr"]["n"] == 10
     lo, hi = fr["dsr"]["ci95"]
@@ -52,5 +55,7 @@ def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
     assert fr["gap"]["value"] == pytest.approx(0.3 / 0.6)
     assert fr["skipped"]["value"] == 1
     assert fr["share"]["value"] == pytest.approx(0.1)
+    assert fr["dsr_control"]["value"] == pytest.approx(0.2) and fr["dsr_control"]["n"] == 10  # what the model adds
+    assert rows["+ PLMD (chain, candidate)"]["dsr_control"]["value"] is None  # no control with its goal rule
     ch = rows["+ PLMD (chain, candidate)"]
     assert ch["dsr"]["value"] == pytest.approx(-0.1) and ch["gap"]["value"] == pytest.approx(-0.1 / 0.6, abs=1e-5)

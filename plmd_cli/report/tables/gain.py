@@ -87,6 +87,7 @@ def _columns() -> list[Column]:
     return [Column("sr", "SR", (), "rate"), Column("spl", "SPL", ()),
             Column("dsr", "dSR", ("paired",), "diff"), Column("dspl", "dSPL", ("paired",), "diff"),
             Column("p", "McNemar p", ("paired",), "mean", 3), Column("gap", "gap closed", ("paired",), "mean", 2),
+            Column("dsr_control", "dSR", ("vs uniform",), "diff"), Column("dspl_control", "dSPL", ("vs uniform",), "diff"),
             Column("share", "PLMD time", (), "mean", 2), Column("skipped", "skipped", (), "count", 0)]
 
 
@@ -95,7 +96,9 @@ def gain(ctx) -> Table:
                   "Each assisted row against the same strategy without PLMD on the same episodes (pairs by episode "
                   f"id): dSR and dSPL with a 95 % bootstrap interval over episodes ({BOOTSTRAP:,} resamples), the "
                   "exact McNemar p of SR, the share of the gap to oracle-map closed ((SR - base) / (oracle - base), "
-                  "same episodes), PLMD's share of wall time, and the episodes the scenes could not serve.",
+                  "same episodes), the same differences against the uniform control of the same strategy and goal rule "
+                  "(the rule on a belief that knows nothing: what the model adds to the rule), PLMD's share of wall "
+                  "time, and the episodes the scenes could not serve.",
                   ("Episodes", "Method"), _columns(), name_labels=2)
     groups: dict[tuple[str, str], list] = defaultdict(list)
     for run in ctx.records.nav:
@@ -113,8 +116,13 @@ def gain(ctx) -> Table:
                 continue
             table.rows.append(Row((name, STRATEGY_LABELS.get(base.strategy, base.strategy)), _plain(base), rule=first))
             first = False
+            controls = {r.assist.goal: r for r in assisted if r.assist.belief == "uniform"}
             for run in assisted:
-                table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), _paired(run, base, oracle)))
+                cells = _paired(run, base, oracle)
+                control = controls.get(run.assist.goal)
+                if control is not None and control is not run:
+                    cells |= _against(run, control)
+                table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), cells))
         if oracle is not None and not first:
             table.rows.append(Row((name, STRATEGY_LABELS[ORACLE]), _plain(oracle)))
     if not table.rows:
@@ -134,6 +142,24 @@ def _plain(run) -> dict[str, Cell]:
             "skipped": Cell(value=float(len(run.skipped)), n=len(eps) + len(run.skipped), source=src)}
 
 
+def _differences(run, other, suffix: str = "") -> dict[str, Cell]:
+    """dSR and dSPL of `run` against `other` over the episodes both ran."""
+    mine, theirs = _by_episode(run), _by_episode(other)
+    ids = sorted(set(mine) & set(theirs))
+    if not ids:
+        return {}
+    out = {}
+    for key, field in (("dsr", "success"), ("dspl", "spl")):
+        d, lo, hi = paired_difference([float(mine[i].get(field) or 0.0) for i in ids],
+                                      [float(theirs[i].get(field) or 0.0) for i in ids])
+        out[key + suffix] = Cell(value=d, n=len(ids), lo=lo, hi=hi, source=_source(run))
+    return out
+
+
+def _against(run, control) -> dict[str, Cell]:
+    return _differences(run, control, "_control")
+
+
 def _paired(run, base, oracle) -> dict[str, Cell]:
     mine, theirs = _by_episode(run), _by_episode(base)
     ids = sorted(set(mine) & set(theirs))
@@ -144,11 +170,7 @@ def _paired(run, base, oracle) -> dict[str, Cell]:
         return cells
     sa = [float(bool(mine[i].get("success"))) for i in ids]
     sb = [float(bool(theirs[i].get("success"))) for i in ids]
-    d, lo, hi = paired_difference(sa, sb)
-    cells["dsr"] = Cell(value=d, n=len(ids), lo=lo, hi=hi, source=_source(run))
-    d, lo, hi = paired_difference([float(mine[i].get("spl") or 0.0) for i in ids],
-                                  [float(theirs[i].get("spl") or 0.0) for i in ids])
-    cells["dspl"] = Cell(value=d, n=len(ids), lo=lo, hi=hi, source=_source(run))
+    cells |= _differences(run, base)
     cells["p"] = Cell(value=mcnemar_p([x > 0 for x in sa], [x > 0 for x in sb]), n=len(ids))
     if oracle is not None:
         orc = _by_episode(oracle)
