@@ -58,27 +58,11 @@ def test_the_cell_to_head_for_skips_the_blind_ring():
     assert v.cell == (85, 59)
 
 
-@pytest.fixture(scope="module")
-def categorical_checkpoint(tmp_path_factory):
-    import torch
-
-    from plmd_cli.data.synthetic import SyntheticConfig, write_dataset
-    from plmd_cli.diffusion.train import TrainConfig, train
-
-    torch.set_num_threads(1)
-    root = tmp_path_factory.mktemp("belief")
-    data = write_dataset(root / "ds16", scenes=4, pairs_per_scene=2, cfg=SyntheticConfig(resolution=16), seed=3)
-    out = root / "ck"
-    train(TrainConfig.from_flat(data=str(data), out=str(out), arch="tiny", T=10, steps=3, batch_size=2, head="categorical",
-                                ckpt_every=10**6, val_every=10**6, val_steps=2, precision="fp32"))
-    return out
-
-
-def test_the_first_step_belief_is_the_chains_first_step(categorical_checkpoint):
+def test_the_first_step_belief_is_the_chains_first_step(tiny_categorical_checkpoint):
     from plmd_cli.diffusion.complete import Completer
     from tests.conftest import house_like_labels
 
-    completer = Completer.load(categorical_checkpoint, precision="fp32")
+    completer = Completer.load(tiny_categorical_checkpoint, precision="fp32")
     maps = [house_like_labels(40, 48, seed=s) for s in (0, 1)]
     chain = completer.complete_all(maps, steps=5, seed=4)
     first = completer.beliefs(maps, steps=5, seed=4)
@@ -90,7 +74,7 @@ def test_the_first_step_belief_is_the_chains_first_step(categorical_checkpoint):
 
 @pytest.mark.parametrize("goal", ["frontier", "blend"])
 @pytest.mark.parametrize("strategy", ["fbe", "prior"])
-def test_the_assist_steers_by_frontier_values(categorical_checkpoint, goal, strategy, monkeypatch):
+def test_the_assist_steers_by_frontier_values(tiny_categorical_checkpoint, goal, strategy, monkeypatch):
     from plmd_cli.nav.assist import PlmdAssist
     from plmd_cli.nav.config import AssistConfig, NavConfig
     from plmd_cli.nav.episode import run_episode
@@ -106,14 +90,14 @@ def test_the_assist_steers_by_frontier_values(categorical_checkpoint, goal, stra
 
     monkeypatch.setattr(PlmdAssist, "frontier_values", spy)
     scene = room_scene(width=6.0, depth=4.0, objects=(("chair", 5.0, 3.2),), split_at=3.0, door=(0.2, 1.4))
-    cfg = AssistConfig(checkpoint=str(categorical_checkpoint), goal=goal, belief="first-step", diffuse=(2, 5), steps=3)
+    cfg = AssistConfig(checkpoint=str(tiny_categorical_checkpoint), goal=goal, belief="first-step", diffuse=(2, 5), steps=3)
     rec = run_episode(episode(starts=((1.0, 3.0, math.pi),)), NavConfig(strategy=strategy, semantics="gt", max_steps=25),
                       cfg, scene=scene)
     assert rec["plmd_calls"] >= 1 and rec["plmd_candidates"] == 0  # the belief steers; no candidate is made
     assert any(v for v in asked), "no frontier choice read the belief"
 
 
-def test_mcoconav_robots_read_their_beliefs(categorical_checkpoint, monkeypatch):
+def test_mcoconav_robots_read_their_beliefs(tiny_categorical_checkpoint, monkeypatch):
     from plmd_cli.nav.assist import PlmdAssist
     from plmd_cli.nav.config import AssistConfig, NavConfig
     from plmd_cli.nav.episode import run_episode
@@ -124,7 +108,7 @@ def test_mcoconav_robots_read_their_beliefs(categorical_checkpoint, monkeypatch)
     monkeypatch.setattr(PlmdAssist, "frontier_values",
                         lambda self, *a, **k: asked.append(self) or original(self, *a, **k))
     scene = room_scene(width=6.0, depth=4.0, objects=(("chair", 5.0, 3.2),), split_at=3.0, door=(0.2, 1.4))
-    cfg = AssistConfig(checkpoint=str(categorical_checkpoint), goal="frontier", belief="first-step", diffuse=(2, 5), steps=3)
+    cfg = AssistConfig(checkpoint=str(tiny_categorical_checkpoint), goal="frontier", belief="first-step", diffuse=(2, 5), steps=3)
     rec = run_episode(episode(task="mron", starts=((1.0, 3.0, math.pi), (1.0, 1.0, 0.0))),
                       NavConfig(task="mron", strategy="mcoconav", semantics="gt", max_steps=30), cfg, scene=scene)
     assert rec["plmd_calls"] >= 2 and asked
