@@ -174,6 +174,8 @@ class PlmdAssist:
     def choose_frontier(self, robot, plan, front: np.ndarray, planner) -> tuple[int, int] | None:
         """The cell of the frontier (of a Plan's window mask) with the most goal probability per
         metre, or None (no belief yet, or no mass behind any frontier: the strategy's own rule)."""
+        if self.probabilities is None:  # before the first call: no distance field to compute
+            return None
         local = frontier_pieces(front, 1)
         src = np.zeros(plan.traversible.shape, dtype=bool)
         src[plan.agent_rc] = True

@@ -44,13 +44,14 @@ class FrontierValue:
     cell: tuple[int, int]  # full-grid cell of the piece to head for (the closest one)
 
 
-def _coarse(a: np.ndarray, f: int, how: str) -> np.ndarray:
+def _coarse(a: np.ndarray, f: int) -> np.ndarray:
+    """Sums over f x f blocks (the grid padded with zeros to a multiple of f)."""
     h, w = a.shape
     H, W = -(-h // f), -(-w // f)
     pad = np.zeros((H * f, W * f), dtype=np.float64)
     pad[:h, :w] = a
     blocks = pad.reshape(H, f, W, f)
-    return blocks.sum(axis=(1, 3)) if how == "sum" else blocks.max(axis=(1, 3))
+    return blocks.sum(axis=(1, 3))
 
 
 def _shifted_pair(a: np.ndarray, dr: int, dc: int) -> tuple[np.ndarray, np.ndarray]:
@@ -71,10 +72,10 @@ def frontier_values(pieces: list[np.ndarray], reach: list[np.ndarray], goal_p: n
     for is the closest one at least this far, where the piece has one (FBE's blind ring)."""
     f = COARSE
     p = np.where(unknown, goal_p, 0.0)
-    mass = _coarse(p, f, "sum")
-    node_of = _coarse(unknown.astype(np.float64), f, "max") > 0
-    blocked_share = _coarse((blocked & unknown).astype(np.float64), f, "sum") / np.maximum(
-        _coarse(unknown.astype(np.float64), f, "sum"), 1.0)
+    mass = _coarse(p, f)
+    unknown_cells = _coarse(unknown.astype(np.float64), f)
+    node_of = unknown_cells > 0
+    blocked_share = _coarse((blocked & unknown).astype(np.float64), f) / np.maximum(unknown_cells, 1.0)
     factor = np.where(blocked_share > 0.5, BLOCKED_COST, 1.0)
     H, W = node_of.shape
     ids = np.full((H, W), -1, dtype=np.int64)

@@ -79,6 +79,10 @@ def plugin_label(run, default_sha: str | None = None) -> str:
     return f"+ {model} ({belief}, {a.goal}{', ' + ', '.join(extras) if extras else ''})"
 
 
+def _success(episode: dict) -> float:
+    return float(bool(episode.get("success")))
+
+
 def _by_episode(run) -> dict[str, dict]:
     return {e["episode_id"]: e for e in run.episodes}
 
@@ -121,7 +125,7 @@ def gain(ctx) -> Table:
                 cells = _paired(run, base, oracle)
                 control = controls.get(run.assist.goal)
                 if control is not None and control is not run:
-                    cells |= _against(run, control)
+                    cells |= _differences(run, control, "_control")
                 table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), cells))
         if oracle is not None and not first:
             table.rows.append(Row((name, STRATEGY_LABELS[ORACLE]), _plain(oracle)))
@@ -137,7 +141,7 @@ def _source(run) -> Source:
 def _plain(run) -> dict[str, Cell]:
     eps = list(run.episodes)
     src = _source(run)
-    return {"sr": rate_cell([float(bool(e.get("success"))) for e in eps], source=src),
+    return {"sr": rate_cell([_success(e) for e in eps], source=src),
             "spl": mean_cell([e.get("spl") for e in eps], source=src),
             "skipped": Cell(value=float(len(run.skipped)), n=len(eps) + len(run.skipped), source=src)}
 
@@ -149,38 +153,30 @@ def _differences(run, other, suffix: str = "") -> dict[str, Cell]:
     if not ids:
         return {}
     out = {}
-    for key, field in (("dsr", "success"), ("dspl", "spl")):
+    for key, field in (("dsr", "success"), ("dspl", "spl")):  # success is a bool: float() is 0 / 1
         d, lo, hi = paired_difference([float(mine[i].get(field) or 0.0) for i in ids],
                                       [float(theirs[i].get(field) or 0.0) for i in ids])
         out[key + suffix] = Cell(value=d, n=len(ids), lo=lo, hi=hi, source=_source(run))
     return out
 
 
-def _against(run, control) -> dict[str, Cell]:
-    return _differences(run, control, "_control")
-
-
 def _paired(run, base, oracle) -> dict[str, Cell]:
     mine, theirs = _by_episode(run), _by_episode(base)
     ids = sorted(set(mine) & set(theirs))
     cells = _plain(run)
-    cells["sr"] = rate_cell([float(bool(mine[i].get("success"))) for i in ids], source=_source(run))
+    cells["sr"] = rate_cell([_success(mine[i]) for i in ids], source=_source(run))
     cells["spl"] = mean_cell([mine[i].get("spl") for i in ids], source=_source(run))
     if not ids:
         return cells
-    sa = [float(bool(mine[i].get("success"))) for i in ids]
-    sb = [float(bool(theirs[i].get("success"))) for i in ids]
     cells |= _differences(run, base)
-    cells["p"] = Cell(value=mcnemar_p([x > 0 for x in sa], [x > 0 for x in sb]), n=len(ids))
+    cells["p"] = Cell(value=mcnemar_p([bool(mine[i].get("success")) for i in ids],
+                                      [bool(theirs[i].get("success")) for i in ids]), n=len(ids))
     if oracle is not None:
         orc = _by_episode(oracle)
         both = [i for i in ids if i in orc]
-        if both:
-            so = np.mean([float(bool(orc[i].get("success"))) for i in both])
-            sa_b = np.mean([float(bool(mine[i].get("success"))) for i in both])
-            sb_b = np.mean([float(bool(theirs[i].get("success"))) for i in both])
-            if so - sb_b > 0:
-                cells["gap"] = Cell(value=float((sa_b - sb_b) / (so - sb_b)), n=len(both))
+        rates = [np.mean([_success(run_eps[i]) for i in both]) for run_eps in (orc, mine, theirs)] if both else None
+        if rates is not None and rates[0] - rates[2] > 0:
+            cells["gap"] = Cell(value=float((rates[1] - rates[2]) / (rates[0] - rates[2])), n=len(both))
     wall = sum(float(mine[i].get("wall_s") or 0.0) for i in ids)
     if wall > 0:
         cells["share"] = Cell(value=sum(float(mine[i].get("plmd_s") or 0.0) for i in ids) / wall, n=len(ids))
