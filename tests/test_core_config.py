@@ -21,3 +21,13 @@ def test_long_values_and_many_changes_are_cut_short():
     text = changed_settings(old, new, limit=2)
     assert text == "k0: 0 there, 1 here; k1: 1 there, 2 here; and 4 more"
     assert len(changed_settings({"sha": "0" * 64}, {"sha": "1" * 64})) < 100
+
+
+def test_a_setting_added_later_resumes_at_its_legacy_value_only():
+    legacy = {"config.plmd.goal": "candidate"}
+    old = {"config": {"plmd": {"checkpoint": "c"}}}  # written before `goal` existed
+    assert changed_settings(old, {"config": {"plmd": {"checkpoint": "c", "goal": "candidate"}}}, legacy=legacy) == ""
+    assert "config.plmd.goal: 'candidate' there, 'frontier' here" in changed_settings(
+        old, {"config": {"plmd": {"checkpoint": "c", "goal": "frontier"}}}, legacy=legacy)
+    # a record with no plug-in block at all does not gain one
+    assert "config.plmd" in changed_settings({"config": {"plmd": None}}, {"config": {"plmd": {"goal": "candidate"}}}, legacy=legacy)

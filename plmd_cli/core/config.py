@@ -69,13 +69,20 @@ def flatten(d: dict, prefix: str = "") -> dict:
     return out
 
 
-def changed_settings(old: dict, new: dict, ignore: tuple[str, ...] = (), limit: int = 3) -> str:
+def changed_settings(old: dict, new: dict, ignore: tuple[str, ...] = (), limit: int = 3,
+                     legacy: dict | None = None) -> str:
     """The settings in which a run folder's record `old` differs from this run's `new`, e.g.
     "config.noise: missing there, 'per-pair' here", so that a refused resume says why (a user whose
     plmd gained a setting since the folder was written sees which). Top-level keys in `ignore` may
-    differ. Empty when nothing else does."""
+    differ. `legacy` maps a dotted setting added later to the value its absence means (what plmd
+    did before the setting existed): a record without it resumes when this run asks for that
+    value, and is refused, naming the setting, when it asks for another. Empty when nothing differs."""
     as_json = lambda d: json.loads(json.dumps({k: v for k, v in d.items() if k not in ignore}, default=str))
     a, b = flatten(as_json(old)), flatten(as_json(new))  # as written to disk: tuples are lists there
+    for key, value in (legacy or {}).items():
+        parent = key.rpartition(".")[0] + "."
+        if key not in a and any(k.startswith(parent) for k in a):  # the block exists, written before the key
+            a[key] = value
 
     def shown(d: dict, k: str, where: str) -> str:
         text = repr(d[k]) if k in d else "missing"

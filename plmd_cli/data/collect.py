@@ -54,6 +54,7 @@ class CollectConfig:
     metres_per_pixel: float | None = None  # cell size of scene_dir maps that state none
     val_scenes: tuple[str, ...] | None = None  # held-out scenes by name (--split-file), else val_fraction
     explorer: str = "fbe"  # "fbe": rendered FBE episodes; "paths2d": data/paths2d.py
+    family: str = "default"  # the procedural houses' generator family (plmd_cli.world.families)
 
     def validate(self) -> None:
         def bad(msg: str) -> None:
@@ -61,6 +62,12 @@ class CollectConfig:
 
         if self.scene_dir is None and self.scenes < 1:
             bad(f"--scenes must be at least 1 (got {self.scenes}).")
+        from plmd_cli.world.families import DEFAULT_FAMILY, family_options
+
+        family_options(self.family)
+        if self.scene_dir is not None and self.family != DEFAULT_FAMILY:
+            bad("--family picks procedural houses; a --scene-dir brings its own scenes (generate them with "
+                "`plmd scenes generate --family` instead).")
         if self.steps < 1:
             bad(f"--steps must be at least 1 (got {self.steps}).")
         if self.every < 1 or self.every >= self.steps:
@@ -92,7 +99,7 @@ class CollectConfig:
 
 
 # field -> its value when not set: left out of the recorded config then
-LATE_FIELDS = {"layout": None, "metres_per_pixel": None, "val_scenes": None, "explorer": "fbe"}
+LATE_FIELDS = {"layout": None, "metres_per_pixel": None, "val_scenes": None, "explorer": "fbe", "family": "default"}
 EXPLORERS = ("fbe", "paths2d")
 
 
@@ -107,7 +114,10 @@ class SceneRef:
 
 def scene_refs(cfg: CollectConfig) -> list[SceneRef]:
     if cfg.scene_dir is None:
-        return [SceneRef(i, f"h{i:04d}", f"procedural:{cfg.seed + i}", f"house-{cfg.seed + i:06d}")
+        from plmd_cli.nav.scenes import house_name
+        from plmd_cli.world.families import procedural_source
+
+        return [SceneRef(i, f"h{i:04d}", procedural_source(cfg.seed + i, cfg.family), house_name(cfg.seed + i, cfg.family))
                 for i in range(cfg.scenes)]
     root = Path(cfg.scene_dir)
     if not root.is_dir():

@@ -128,6 +128,11 @@ def _no_progress(n: int = 1, status: str | None = None) -> None:
     return None
 
 
+# Plug-in settings added after runs were recorded, and what a run.json without them ran: the
+# paper's goal candidate on the chain's sample (all there was before --plmd-goal / --plmd-belief).
+LEGACY_SETTINGS = {"config.plmd.goal": "candidate", "config.plmd.belief": "chain"}
+
+
 def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) -> dict:
     """Run (or resume) the episodes of `spec`; returns the summary (see the module docstring).
 
@@ -151,7 +156,8 @@ def navigate(spec: RunSpec, workers: int = 1, progress: Callable | None = None) 
             old = json.loads(run_json.read_text())
         except ValueError:
             old = {}
-        changed = changed_settings(_without_limit(old), _without_limit(doc), ignore=VOLATILE + ("num_episodes",))
+        changed = changed_settings(_without_limit(old), _without_limit(doc), ignore=VOLATILE + ("num_episodes",),
+                                   legacy=LEGACY_SETTINGS)
         if changed:
             raise PlmdError(f"{folder} holds a navigation run with other settings ({changed}); use another --out, "
                             "or delete it to start over.")

@@ -16,7 +16,19 @@ HOUSE_FAMILIES: dict[str, dict] = {
     # Navigation's large episode set: 150-400 m2 with 8-16 rooms, where a plain explorer no longer
     # finds most goals within 500 steps. The shipped model never trained on this family.
     "large": {"min_area": 150.0, "max_area": 400.0, "max_rooms": 16},
+    # Closer to real floors (issue 31): the default's size range with corridors, open-plan living /
+    # kitchen / dining, merged (L- and T-shaped) rooms, clutter from none to dense, wall-mounted tvs.
+    "varied": {"corridors": 0.3, "open_plan": 0.5, "merge_rooms": 0.25, "clutter": (0.0, 1.5), "wall_tv": 0.4},
+    # Apartments: 30-80 m2, few rooms, mostly open plan.
+    "apartment": {"min_area": 30.0, "max_area": 80.0, "max_rooms": 6, "corridors": 0.4, "open_plan": 0.8,
+                  "merge_rooms": 0.2, "clutter": (0.3, 1.5), "wall_tv": 0.5},
+    # Held out of every training set, to measure transfer: a style beyond the training families'
+    # ranges (every public wall open, half the annex rooms merged, denser clutter than any of them).
+    "loft": {"min_area": 60.0, "max_area": 160.0, "max_rooms": 8, "corridors": 0.6, "open_plan": 1.0,
+             "merge_rooms": 0.5, "clutter": (1.5, 2.5), "wall_tv": 0.8},
 }
+# The families a model may train on; `loft` is for measuring only.
+TRAINING_FAMILIES = ("default", "large", "varied", "apartment")
 
 
 def family_options(family: str) -> dict:

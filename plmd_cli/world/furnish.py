@@ -6,6 +6,11 @@ without a rule is furnished like a hallway. Each rule takes (placer, objects, ro
 to `objects`; the house being furnished is `placer.house`. Rules place the big pieces first and
 dress surfaces with small objects as they go (plmd_cli.world.placement has the moves).
 
+A FurnishStyle (the house's style options, plmd_cli.world.layout) adds: wall-mounted tvs, a
+lighter rule for annexes (the second rectangle of a merged room, which would otherwise get a
+second sofa set or bed), and clutter: extra pieces per room, mostly unlabelled, and more small
+objects on the surfaces, in a number that grows with the house's density.
+
 After all rooms, furniture that cuts a room off from the rest (for an agent of AgentSpec's
 radius) is removed, one piece at a time, and object ids are renumbered 1..N in placement order.
 """
@@ -13,6 +18,7 @@ radius) is removed, one piece at a time, and object ids are renumbered 1..N in p
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -27,13 +33,37 @@ from plmd_cli.world.placement import (
     against_wall,
     corner_plant,
     dress,
+    free_standing,
     front_strip,
     on_top,
+    wall_mount,
     wall_pose,
 )
 from plmd_cli.world.types import AgentSpec
 
 RoomRule = Callable[[Placer, list[HouseObject], Room, Rect], None]
+
+
+@dataclass
+class FurnishStyle:
+    """A house's furnishing style. rng: the layout's style generator (decisions only; positions
+    come from the Placer's); density: extra pieces per 10 m2 of room (Poisson mean); wall_tv: the
+    chance a tv hangs on the wall; annexes: {annex room index: host room index}."""
+
+    rng: np.random.Generator
+    density: float = 0.0
+    wall_tv: float = 0.0
+    annexes: dict[int, int] = field(default_factory=dict)
+
+    def hang_tv(self) -> bool:
+        return self.wall_tv > 0 and self.rng.random() < self.wall_tv
+
+
+def _tv_on(pl, objs, below, at):
+    """The tv on `below`'s top, or hung on the wall above it (FurnishStyle.wall_tv)."""
+    if pl.style is not None and pl.style.hang_tv():
+        return wall_mount(pl, objs, below)
+    return on_top(pl, objs, below, "tv", at=at)
 
 
 # ---------------------------------------------------------------- furniture groups
@@ -66,9 +96,12 @@ def _living_set(pl, objs, room, inner):
             sides = tuple(x for x in SIDES if x not in (side, opposite))
             stand, _ = against_wall(pl, objs, room, inner, "tv_stand", sides=sides, clear=0.9)
         if stand is not None:
-            on_top(pl, objs, stand, "tv", at=(0.0, -0.1))
+            _tv_on(pl, objs, stand, at=(0.0, -0.1))
             if pl.rng.random() < 0.5:
                 on_top(pl, objs, stand, str(pl.rng.choice(["vase", "clock"])), at=(0.5, 0.05))
+        elif pl.style is not None and pl.style.hang_tv():  # no stand fits: the tv alone on a wall
+            against_wall(pl, objs, room, inner, "tv", sides=(opposite,) + tuple(x for x in SIDES if x not in (side, opposite)),
+                         clear=1.5, z=round(float(pl.style.rng.uniform(1.0, 1.4)), 2))
     against_wall(pl, objs, room, inner, "armchair", clear=0.7)
     corner_plant(pl, objs, room, inner)
     corner_plant(pl, objs, room, inner, p=0.5)
@@ -217,7 +250,7 @@ def _furnish_bedroom(pl, objs, room, inner):
     dresser, _ = against_wall(pl, objs, room, inner, "dresser", clear=0.7)
     if dresser is not None:
         if pl.rng.random() < 0.3:
-            on_top(pl, objs, dresser, "tv", at=(0.0, 0.0))
+            _tv_on(pl, objs, dresser, at=(0.0, 0.0))
         else:
             dress(pl, objs, dresser)
     if (x1 - x0) * (y1 - y0) > 13 and pl.rng.random() < 0.5:
@@ -265,14 +298,74 @@ ROOM_RULES: dict[str, RoomRule] = {
 DEFAULT_RULE: RoomRule = _furnish_hallway
 
 
-def furnish_house(house: House, rng: np.random.Generator) -> list[HouseObject]:
-    """Furniture and small objects for every room of `house`, drawn from `rng`."""
+# ---------------------------------------------------------------- style: annexes and clutter
+
+
+def _furnish_annex(pl, objs, room, inner):
+    """The second rectangle of a merged room: what such an alcove holds, not a second room set."""
+    if room.type == "living room":
+        against_wall(pl, objs, room, inner, "armchair", clear=0.7)
+        table, _ = against_wall(pl, objs, room, inner, "side_table", clear=0.5)
+        if table is not None:
+            dress(pl, objs, table)
+    elif room.type == "bedroom":
+        against_wall(pl, objs, room, inner, "wardrobe", clear=0.8)
+        if pl.rng.random() < 0.5:
+            _desk_set(pl, objs, room, inner)
+    elif room.type == "kitchen":
+        _dining_set(pl, objs, room, inner, small=True)
+    else:
+        shelf, _ = against_wall(pl, objs, room, inner, "shelf" if room.type == "office" else "sideboard", clear=0.7)
+        if shelf is not None:
+            dress(pl, objs, shelf)
+    corner_plant(pl, objs, room, inner, p=0.5)
+
+
+# Extra pieces by room type (weights); the free-standing kinds may stand anywhere in the room.
+CLUTTER: dict[str, dict[str, float]] = {
+    "living room": {"side_table": 2, "ottoman": 1, "storage_box": 1, "floor_lamp": 1, "potted_plant": 1, "shelf": 1, "armchair": 0.5},
+    "bedroom": {"wardrobe": 2, "storage_box": 2, "chair": 1, "side_table": 1, "floor_lamp": 0.5},
+    "kitchen": {"storage_box": 1, "chair": 1, "cabinet": 1},
+    "dining room": {"chair": 1, "cabinet": 1, "potted_plant": 1, "floor_lamp": 0.5},
+    "office": {"shelf": 2, "storage_box": 2, "cabinet": 1, "chair": 1, "floor_lamp": 0.5},
+    "hallway": {"shoe_rack": 2, "cabinet": 1, "potted_plant": 1, "storage_box": 0.5},
+    "bathroom": {"storage_box": 1, "cabinet": 0.5},
+}
+FREE_STANDING = {"storage_box", "ottoman", "chair", "potted_plant", "floor_lamp", "side_table"}
+
+
+def _clutter(pl, objs, room, inner, density: float):
+    """Poisson(density x area / 10 m2) extra pieces, and a second dressing of surfaces."""
+    style = pl.style
+    table = CLUTTER.get(room.type, CLUTTER["hallway"])
+    kinds = sorted(table)
+    weights = np.array([table[k] for k in kinds], float)
+    for _ in range(int(style.rng.poisson(density * room.area / 10.0))):
+        kind = str(style.rng.choice(kinds, p=weights / weights.sum()))
+        if kind in FREE_STANDING and style.rng.random() < 0.5:
+            o = free_standing(pl, objs, room, inner, kind)
+        else:
+            o, _ = against_wall(pl, objs, room, inner, kind, clear=0.6, tries=12)
+        if o is not None and KINDS[kind].surface and style.rng.random() < 0.6:
+            dress(pl, objs, o)
+    for o in [o for o in objs if o.room == room.id and o.parent is None and o.kind in SURFACE_DRESSING]:
+        if style.rng.random() < min(1.0, density / 3.0):
+            dress(pl, objs, o)
+
+
+def furnish_house(house: House, rng: np.random.Generator, style: FurnishStyle | None = None) -> list[HouseObject]:
+    """Furniture and small objects for every room of `house`, drawn from `rng`; `style` adds
+    what the house's style options ask for (None: the rules alone, as every default house)."""
     pl = Placer(house, rng)
+    pl.style = style
     objs: list[HouseObject] = []
-    for room in house.rooms:
+    for k, room in enumerate(house.rooms):
         x0, y0, x1, y1 = room.rect
         inner = (x0 + 0.1, y0 + 0.1, x1 - 0.1, y1 - 0.1)
-        ROOM_RULES.get(room.type, DEFAULT_RULE)(pl, objs, room, inner)
+        rule = _furnish_annex if style is not None and k in style.annexes else ROOM_RULES.get(room.type, DEFAULT_RULE)
+        rule(pl, objs, room, inner)
+        if style is not None and style.density > 0:
+            _clutter(pl, objs, room, inner, style.density)
     # While a room is cut off, remove the floor piece (in a cut-off room or a room next to it
     # through a door) whose removal reconnects the most rooms; ties go to the latest placed.
     bad = _disconnected_rooms(house, objs, pl)

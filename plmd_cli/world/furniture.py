@@ -13,6 +13,9 @@ CoffeeTable 1.13x0.66x0.44, Book 0.22x0.27x0.03, AlarmClock 0.19x0.09x0.18, Vase
 Cup 0.11x0.11x0.15, Bottle 0.11x0.11x0.25.
 ProcTHOR has no oven or bathtub asset; those use standard appliance/fixture sizes: a 30-inch
 range 0.76x0.65x0.92 and a 60x30-inch alcove bathtub 1.52x0.76x0.55.
+The unlabelled pieces that only the clutter option places (wardrobe, side table, storage box,
+ottoman, shoe rack, floor lamp) use common retail sizes; none has a palette category, as most of
+what stands in a real house has none in a 15-category map.
 """
 
 from __future__ import annotations
@@ -58,6 +61,12 @@ KINDS: dict[str, Kind] = {
         Kind("sideboard", (1.40, 0.45, 0.85), None, surface=True),
         Kind("cabinet", (0.80, 0.45, 0.90), None, surface=True),
         Kind("bathtub", (1.52, 0.76, 0.55), None, "bathtub"),
+        Kind("wardrobe", (1.00, 0.60, 2.00), None),
+        Kind("side_table", (0.50, 0.40, 0.60), None, "table", surface=True),
+        Kind("storage_box", (0.50, 0.40, 0.40), None),
+        Kind("ottoman", (0.60, 0.60, 0.42), None),
+        Kind("shoe_rack", (0.80, 0.30, 0.50), None, surface=True),
+        Kind("floor_lamp", (0.30, 0.30, 1.60), None),
         Kind("book", (0.22, 0.27, 0.04), "book"),
         Kind("clock", (0.19, 0.09, 0.18), "clock"),
         Kind("vase", (0.18, 0.17, 0.25), "vase"),
@@ -80,6 +89,8 @@ SURFACE_DRESSING: dict[str, dict[str, float]] = {
     "shelf": {"book": 4, "vase": 1, "clock": 1},
     "sideboard": {"vase": 2, "clock": 1, "book": 1},
     "cabinet": {"vase": 1, "book": 1, "clock": 1},
+    "side_table": {"book": 2, "cup": 2, "vase": 1, "clock": 1},
+    "shoe_rack": {"bottle": 1, "vase": 1},
 }
 SURFACE_COUNT = {"counter": (1, 3), "shelf": (1, 3), "dining_table": (1, 3), "coffee_table": (1, 3)}
 

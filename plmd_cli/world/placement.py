@@ -30,13 +30,16 @@ class Placer:
         self.solid = np.zeros((self.h, self.w), bool)
         self.reserved = np.zeros((self.h, self.w), bool)
         self.house, self.rng = house, rng
+        self.style = None  # the house's FurnishStyle (plmd_cli.world.furnish), set by furnish_house
         self.next_id = 1
         for d in house.doors:
             half = d.width / 2 + 0.05
+            # A wall-wide opening (open plan, a merged room) keeps a narrower walkway free.
+            reach = 0.4 if d.height >= house.wall_height - 1e-6 else 0.8
             if d.axis == "x":
-                self.mark(self.reserved, (d.x - half, d.y - 0.8, d.x + half, d.y + 0.8))
+                self.mark(self.reserved, (d.x - half, d.y - reach, d.x + half, d.y + reach))
             else:
-                self.mark(self.reserved, (d.x - 0.8, d.y - half, d.x + 0.8, d.y + half))
+                self.mark(self.reserved, (d.x - reach, d.y - half, d.x + reach, d.y + half))
 
     def cells(self, r: Rect):
         """The (row, col) slices of the cells that rectangle `r` covers."""
@@ -110,8 +113,9 @@ def front_strip(fp: Rect, side: str, depth: float, extra_w: float = 0.0) -> Rect
 
 
 def against_wall(pl: Placer, objs, room: Room, inner: Rect, kind: str, *, sides=SIDES, ts=None, clear=0.6,
-             side_clear=0.0, tries=24, size=None):
-    """Place `kind` with its back to a wall; returns (object, side) or (None, None)."""
+             side_clear=0.0, tries=24, size=None, z=0.0):
+    """Place `kind` with its back to a wall (its bottom `z` above the floor); returns (object,
+    side) or (None, None)."""
     w, d, h = size or KINDS[kind].size
     rng = pl.rng
     for _ in range(tries):
@@ -120,8 +124,39 @@ def against_wall(pl: Placer, objs, room: Room, inner: Rect, kind: str, *, sides=
         x, y, yaw, fp = wall_pose(inner, side, w, d, t)
         strips = [front_strip(fp, side, clear, side_clear)] if clear > 0 else []
         if pl.fits(fp, strips, inner):
-            return pl.add(objs, kind, x, y, yaw, room.id, size=(w, d, h), clear=strips), side
+            return pl.add(objs, kind, x, y, yaw, room.id, size=(w, d, h), clear=strips, z=z), side
     return None, None
+
+
+def free_standing(pl: Placer, objs, room: Room, inner: Rect, kind: str, *, clear=0.4, tries=12):
+    """Place `kind` anywhere in the room at a random axis-aligned yaw, `clear` metres from every
+    other piece (floor clutter: a box, an ottoman, a chair pulled out); the object or None."""
+    w, d, h = KINDS[kind].size
+    x0, y0, x1, y1 = inner
+    rng = pl.rng
+    for _ in range(tries):
+        yaw = float(rng.choice([0.0, math.pi / 2, math.pi, -math.pi / 2]))
+        hx, hy = (w / 2, d / 2) if abs(math.sin(yaw)) < 0.5 else (d / 2, w / 2)
+        if x1 - x0 < 2 * hx or y1 - y0 < 2 * hy:
+            return None
+        x, y = round(rng.uniform(x0 + hx, x1 - hx), 2), round(rng.uniform(y0 + hy, y1 - hy), 2)
+        fp = (x - hx, y - hy, x + hx, y + hy)
+        around = (fp[0] - clear, fp[1] - clear, fp[2] + clear, fp[3] + clear)
+        if pl.fits(fp, [], inner) and not pl.any_in(pl.solid, around):
+            return pl.add(objs, kind, x, y, yaw, room.id, clear=[around])
+    return None
+
+
+def wall_mount(pl: Placer, objs, below: HouseObject, kind: str = "tv"):
+    """`kind` hung on the wall behind `below` (a stand or dresser with its back to a wall), its
+    bottom 0.3-0.6 m above `below`'s top: a wall-mounted tv, as the projection of a real house
+    shows it (against the wall, over the furniture under it)."""
+    w, d, h = KINDS[kind].size
+    back = -(below.depth / 2 - d / 2)  # local -y is the wall side
+    c, s = math.cos(below.yaw), math.sin(below.yaw)
+    x, y = below.x - s * back, below.y + c * back
+    z = below.z + below.height + float(pl.rng.uniform(0.3, 0.6))
+    return pl.add(objs, kind, x, y, below.yaw, below.room, size=(w, d, h), z=z, parent=below.id)
 
 
 def on_top(pl: Placer, objs, parent: HouseObject, kind: str, at=None):

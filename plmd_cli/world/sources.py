@@ -64,7 +64,9 @@ def scene_from_house(house, *, agent_radius_m: float = AgentSpec().radius_m, nam
     for w in house.walls:
         x0, y0, x1, y1 = wall_rect(w)
         mb.add_box((x0, y0, 0.0, x1, y1, w.height), 0, wall_m)
-    for d in house.doors:  # lintel above each opening
+    for d in house.doors:  # lintel above each opening (a wall-wide one has none)
+        if d.height >= h - 1e-6:
+            continue
         t = 0.1
         if d.axis == "x":
             box = (d.x - d.width / 2, d.y - t, d.height, d.x + d.width / 2, d.y + t, h)

@@ -140,3 +140,17 @@ def test_crop_like_pair_recrops_a_scene_map_exactly_as_each_pair_was(tmp_path):
         truth = read_label_map(out / "episodes" / unit / "truth.png", ds.palette)
         again, = crop_like_pair(ds, rec, [truth])
         assert (again == ds.read(rec, "truth")).all(), rec["id"]
+
+
+def test_collect_family_names_its_houses_and_refuses_a_scene_dir(cli, tmp_path):
+    out = tmp_path / "data"
+    r = cli("collect", "--scenes", "1", "--steps", "30", "--every", "10", "--resolution", "32", "--seed", "8000",
+            "--family", "apartment", "--explorer", "paths2d", "--out", out)
+    assert r.code == 0, r.err
+    ds = open_dataset(out, verify=True)
+    assert {rec["scene"] for rec in ds.records} == {"house-apartment-008000"}
+    assert json.loads((out / "collect_config.json").read_text())["family"] == "apartment"
+    r = cli("collect", "--scene-dir", tmp_path, "--family", "loft", "--out", tmp_path / "o")
+    assert r.code == 1 and "--family" in r.err
+    r = cli("collect", "--family", "huge", "--out", tmp_path / "o2")
+    assert r.code == 1 and "unknown" in r.err

@@ -16,6 +16,7 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option("--out", help="Dataset folder to write (resumed if it holds a partial run).")],
         scenes: Annotated[int, typer.Option("--scenes", help="Number of procedural houses (generate_house(seed + i)).")] = 10,
         scene_dir: Annotated[Optional[Path], typer.Option("--scene-dir", help="Use every scene in this folder instead of procedural houses.")] = None,
+        family: Annotated[str, typer.Option("--family", help="Generator family of the procedural houses (`plmd scenes families`): default, large, varied, apartment, loft.")] = "default",
         from_maps: Annotated[Optional[Path], typer.Option("--from-maps", help="Import folders of saved label-map sequences instead of exploring.")] = None,
         steps: Annotated[int, typer.Option("--steps", help="FBE steps per episode (F); the map at step F is the target.")] = 500,
         every: Annotated[int, typer.Option("--every", help="Snapshot interval in steps.")] = 25,
@@ -61,7 +62,7 @@ def register(app: typer.Typer) -> None:
                 steps=steps, every=every, resolution=resolution, semantics=semantics, palette=palette,
                 episodes_per_scene=episodes_per_scene, augment=augment, min_pixels=min_pixels,
                 val_fraction=val_fraction, layout=layout, metres_per_pixel=metres_per_pixel, val_scenes=val_scenes,
-                explorer=explorer,
+                explorer=explorer, family=family,
             )
             result = collect(cfg, out, workers=workers,
                              progress=lambda total: progress("collecting episodes", total, disable=json_output),

@@ -1,4 +1,4 @@
-"""`plmd scenes generate|show|export`: procedural houses, their true top-down label maps, and
+"""`plmd scenes generate|families|show|export`: procedural houses, their true top-down label maps, and
 their maps in another stack's array layout (SemExp / PONI one-hot, plmd's tensor, JSON)."""
 
 from __future__ import annotations
@@ -17,6 +17,17 @@ def _house_name(seed: int) -> str:
     return f"house-{seed:06d}.json"
 
 
+def _range(text: str | None, option: str) -> tuple[float, float] | None:
+    """'LOW,HIGH' -> (low, high); generate_house checks the values."""
+    if text is None:
+        return None
+    try:
+        low, high = (float(v) for v in text.split(","))
+    except ValueError:
+        raise PlmdError(f"{option} {text!r} is not LOW,HIGH (two numbers, e.g. 0.5,1.5).") from None
+    return low, high
+
+
 def register(app: typer.Typer) -> None:
     group = typer.Typer(help="Generate procedural houses and draw scenes' top-down label maps.", no_args_is_help=True)
     app.add_typer(group, name="scenes")
@@ -26,11 +37,16 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the house JSON files.")],
         count: Annotated[int, typer.Option("--count", "-n", help="Number of houses.", min=1)] = 10,
         seed: SeedOpt = 0,
-        family: Annotated[Optional[str], typer.Option("--family", help="A named house family (default: 40-250 m2, 2-10 rooms; large: 150-400 m2, up to 16 rooms, the large episode set's); sets the area and room options.")] = None,
+        family: Annotated[Optional[str], typer.Option("--family", help="A named house family (`plmd scenes families`: default, large, varied, apartment, loft); sets the area, room and style options, which the options below override.")] = None,
         min_area: Annotated[Optional[float], typer.Option("--min-area", help="Smallest footprint, m2 (default 40, or the family's).")] = None,
         max_area: Annotated[Optional[float], typer.Option("--max-area", help="Largest footprint, m2 (default 250, or the family's).")] = None,
         max_rooms: Annotated[Optional[int], typer.Option("--max-rooms", help="Most rooms a house is cut into (default 10, or the family's).")] = None,
         shape: Annotated[Optional[str], typer.Option("--shape", help="rect, L or U (default: random).")] = None,
+        corridors: Annotated[Optional[float], typer.Option("--corridors", help="Chance that a cut of 3+ rooms leaves a corridor (0.9-2.0 m) between its halves (default 0).")] = None,
+        open_plan: Annotated[Optional[float], typer.Option("--open-plan", help="Chance that the wall between two of living room / kitchen / dining room is not built (default 0).")] = None,
+        merge_rooms: Annotated[Optional[float], typer.Option("--merge-rooms", help="Chance that a bedroom, office or dining room joins a neighbour: L- and T-shaped rooms (default 0).")] = None,
+        clutter: Annotated[Optional[str], typer.Option("--clutter", help="LOW,HIGH: range of the house's extra pieces per 10 m2, mostly unlabelled (default 0,0).")] = None,
+        wall_tv: Annotated[Optional[float], typer.Option("--wall-tv", help="Chance that a tv hangs on the wall instead of standing on furniture (default 0).")] = None,
         overwrite: Annotated[bool, typer.Option("--overwrite", help="Rewrite houses that already exist.")] = False,
         json_output: JsonOpt = False,
     ) -> None:
@@ -43,7 +59,8 @@ def register(app: typer.Typer) -> None:
         from plmd_cli.world.families import family_options
 
         options = {"min_area": 40.0, "max_area": 250.0, "max_rooms": 10} | (family_options(family) if family else {})
-        given = {"min_area": min_area, "max_area": max_area, "max_rooms": max_rooms}
+        given = {"min_area": min_area, "max_area": max_area, "max_rooms": max_rooms, "corridors": corridors,
+                 "open_plan": open_plan, "merge_rooms": merge_rooms, "clutter": _range(clutter, "--clutter"), "wall_tv": wall_tv}
         options |= {k: v for k, v in given.items() if v is not None} | {"shape": shape}
         generate_house(seed, **options, furnish=False)  # validates the options before any work
         out.mkdir(parents=True, exist_ok=True)
@@ -66,6 +83,20 @@ def register(app: typer.Typer) -> None:
                 advance(1, status=path.name)
         result = {"out": str(out), "written": written, "kept": kept, "houses": rows}
         emit(result, json_output, lambda: console.print(f"wrote {written} houses to {out} (kept {kept} existing)"))
+
+    @group.command("families")
+    def families_cmd(json_output: JsonOpt = False) -> None:
+        """The named house families and the generator options each sets (`--family` of `scenes generate` and `collect`)."""
+        from plmd_cli.world.families import HOUSE_FAMILIES, TRAINING_FAMILIES
+
+        rows = [{"family": name, "training": name in TRAINING_FAMILIES, "options": opts} for name, opts in HOUSE_FAMILIES.items()]
+
+        def human() -> None:
+            for r in rows:
+                opts = ", ".join(f"{k}={v}" for k, v in r["options"].items()) or "generate_house's defaults"
+                console.print(f"{r['family']:<10} {'' if r['training'] else '(held out of training) '}{opts}")
+
+        emit({"families": rows}, json_output, human)
 
     @group.command("show")
     def show_cmd(
