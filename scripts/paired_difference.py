@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from plmd_cli.report.tables.transfer import house_bootstrap
+
 
 def records(run: str) -> dict[str, dict]:
     if "+" in run:  # several record sets of different houses, scored as one; pair ids repeat across
@@ -61,10 +63,7 @@ def main() -> None:
         raise SystemExit(f"no pair has {args.metric} for both {args.variant_a} and {args.variant_b}.")
     houses = sorted(by_house)
     diff = np.concatenate([by_house[h] for h in houses])
-    rng = np.random.default_rng(args.seed)
-    means = [np.concatenate([by_house[houses[k]] for k in rng.choice(len(houses), len(houses))]).mean()
-             for _ in range(args.resamples)]
-    lo, hi = np.percentile(means, [2.5, 97.5])
+    _, lo, hi = house_bootstrap(list(diff), [h for h in houses for _ in by_house[h]], args.resamples, args.seed)
     print(json.dumps({"a": f"{args.run_a}:{args.variant_a}", "b": f"{args.run_b}:{args.variant_b}", "metric": args.metric,
                       "pairs": int(diff.size), "unit": "goal trials" if per_trial else "pairs", "houses": len(houses), "mean_difference": round(float(diff.mean()), 4),
                       "interval_95": [round(float(lo), 4), round(float(hi), 4)],

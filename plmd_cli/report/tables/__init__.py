@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from plmd_cli.report.tables import efficiency, gain, maps, nav
+from plmd_cli.report.tables import efficiency, gain, maps, nav, transfer
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,8 @@ TABLES: dict[str, TableDef] = {
                            "FLOPs and time per completion; PLMD's share of navigation time", "Table 4 and A.8"),
     "gain": TableDef(gain.gain, "paired dSR / dSPL of each plug-in against its strategy alone, gap to oracle-map closed",
                      "issue 30 (the paper's 29 % / 50 % of the gap)"),
+    "transfer": TableDef(transfer.transfer, "every PLMD model on every held-out set: paired against free-fill, chance "
+                         "and the reference model", "issue 31"),
 }
 
 
