@@ -13,10 +13,6 @@ from plmd_cli.cli.output import JsonOpt, SeedOpt, console, emit, progress
 from plmd_cli.core.errors import PlmdError
 
 
-def _house_name(seed: int) -> str:
-    return f"house-{seed:06d}.json"
-
-
 def _range(text: str | None, option: str) -> tuple[float, float] | None:
     """'LOW,HIGH' -> (low, high); generate_house checks the values."""
     if text is None:
@@ -56,7 +52,8 @@ def register(app: typer.Typer) -> None:
 
         if out.exists() and not out.is_dir():
             raise PlmdError(f"--out {out} is a file; give a folder for the house JSON files.")
-        from plmd_cli.world.families import family_options
+        from plmd_cli.nav.scenes import house_name
+        from plmd_cli.world.families import DEFAULT_FAMILY, family_options
 
         options = {"min_area": 40.0, "max_area": 250.0, "max_rooms": 10} | (family_options(family) if family else {})
         given = {"min_area": min_area, "max_area": max_area, "max_rooms": max_rooms, "corridors": corridors,
@@ -70,7 +67,7 @@ def register(app: typer.Typer) -> None:
         with progress("houses", count) as advance:
             for i in range(count):
                 s = seed + i
-                path = out / _house_name(s)
+                path = out / f"{house_name(s, family or DEFAULT_FAMILY)}.json"  # house-008000, house-loft-008000
                 if path.exists() and not overwrite:
                     kept += 1
                     advance(1, status=f"kept {path.name}")
