@@ -168,16 +168,16 @@ def _split(rect: Rect, n: int, rng: np.random.Generator, style: np.random.Genera
     lo = x0 if along_x else y0
     cut = snap(lo + (k / n + rng.uniform(-0.1, 0.1)) * length)
     cut = min(max(cut, snap(lo + MIN_ROOM_SIDE_M + 0.05)), snap(lo + length - MIN_ROOM_SIDE_M - 0.05))
-    hall: list[Rect] = []
     if style is not None and n >= 3 and style.random() < corridors:
         width = snap(style.uniform(0.9, 2.0))
-        c0, c1 = snap(cut - width / 2), snap(cut - width / 2) + width
+        c0 = snap(cut - width / 2)
+        c1 = round(c0 + width, 4)
         if c0 - lo >= MIN_ROOM_SIDE_M and lo + length - c1 >= MIN_ROOM_SIDE_M:
-            hall = [tuple(round(v, 4) for v in ((c0, y0, c1, y1) if along_x else (x0, c0, x1, c1)))]
-            halls.add(hall[0])
+            hall = (c0, y0, c1, y1) if along_x else (x0, c0, x1, c1)
+            halls.add(tuple(round(v, 4) for v in hall))
             a = (x0, y0, c0, y1) if along_x else (x0, y0, x1, c0)
             b = (c1, y0, x1, y1) if along_x else (x0, c1, x1, y1)
-            return _split(a, k, rng, style, corridors, halls) + hall + _split(b, n - k - 1, rng, style, corridors, halls)
+            return _split(a, k, rng, style, corridors, halls) + [hall] + _split(b, n - k - 1, rng, style, corridors, halls)
     if along_x:
         a, b = (x0, y0, cut, y1), (cut, y0, x1, y1)
     else:
