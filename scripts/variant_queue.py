@@ -15,8 +15,8 @@ navigation cells its rows fill (the paper's plug-in, 50 episodes of the small ep
 
 Each time it runs it finishes first whatever a kill left half done (a checkpoint with its
 train_state, an evaluation with pairs but no evaluation.json, a navigation run short of its
-episodes), then takes the queue in order: per variant its training, evaluation and navigation
-cells, each skipped when its record is complete. `plmd train`, `plmd evaluate` and
+episodes), then takes the queue in order: every variant's training and evaluation (the map-quality
+cells), then every navigation cell, each skipped when its record is complete. `plmd train`, `plmd evaluate` and
 `plmd navigate` all resume in their --out folder, so a kill loses at most the steps since the last
 snapshot (--ckpt-every) or the episode / pair in progress. Every child runs with one thread
 (OMP_NUM_THREADS=1 unless --threads); stop the queue with `kill PID` (its child is stopped with
@@ -126,6 +126,7 @@ SECONDS_PER_STEP = {"guide": 1.10, "main_with_guide": 1.70, "one_network": 1.25}
 MINUTES = {"evaluate": 15, "episodes": 1, "on": 11, "iin": 13, "mron": 22, "runs/data-h60": 9, "runs/data-s120": 17}
 
 DONE, PARTIAL, TODO, BLOCKED = "done", "partial", "to do", "blocked"
+NAV_KINDS = ("episodes", "navigate")
 
 
 # ---- jobs -----------------------------------------------------------------------------------------
@@ -302,6 +303,10 @@ def build_queue(budget: dict, runs: Path, data: str, default_data: bool) -> list
                     "--num-episodes", str(budget["episodes"]), "--seed", str(budget["nav_seed"]), "--strategy", strategy,
                     "--plmd", str(ckpt), *PLUGIN, *extra, "--out", str(out)]
             jobs.append(Job(name, "navigate", out, argv, MINUTES[task] * budget["episodes"] / 50, needs=[train, ep]))
+    # Map quality first: every training and evaluation before any navigation, so the paper's
+    # map-quality claims (Table 2's PSNR, Table 3's model rows) are settled first; a navigation
+    # job still comes after what it needs (its checkpoint, its episode file).
+    jobs = [j for j in jobs if j.kind not in NAV_KINDS] + [j for j in jobs if j.kind in NAV_KINDS]
     for job in jobs:  # in order: what a job needs comes before it
         job.state, job.detail = job_state(job)
         if job.state == DONE:

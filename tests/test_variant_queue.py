@@ -82,12 +82,16 @@ def test_the_queue_skips_finished_records_and_resumes_what_a_kill_left_first(q, 
                        f"--steps {2 * n} --arch deep --head categorical --precision fp32 --supervision truth --batch-size 8 "
                        "--lr 0.0005 --lr-decay cosine --ema-decay 0.995 --t-sampling late --default-steps 25 --seed 0 "
                        "--ckpt-every 200 --val-every 600 --resume")
-    # Then the queue's order; plmd-budget's finished training, evaluation and ON run are not redone.
-    assert heads[1:5] == ["# then: navigate-iin-iin-plmd-budget", "# then: episodes-mron",
-                          "# then: navigate-mron-mcoconav-plmd-budget", "# then: ir-sde-evaluate"]
-    assert cmds[1] == (f"OMP_NUM_THREADS=1 plmd navigate --task iin --episodes {base}/episodes/iin/episodes.json.gz "
-                       f"--num-episodes 50 --seed 1 --strategy iin --plmd {base}/ckpt/plmd-budget --plmd-goal candidate "
-                       f"--plmd-belief chain --out {base}/nav/iin-iin-plmd-budget")
+    # Then the queue's order: every training and evaluation before any navigation; plmd-budget's
+    # finished training, evaluation and ON run are not redone.
+    assert heads[1:5] == ["# then: ir-sde-evaluate", "# then: strdiffusion-train", "# then: strdiffusion-evaluate",
+                          "# then: no-obstacle-train"]
+    first_nav = next(i for i, h in enumerate(heads) if "navigate" in h or "episodes" in h)
+    assert all("train" in h or "evaluate" in h for h in heads[1:first_nav])
+    assert heads[first_nav] == "# then: navigate-iin-iin-plmd-budget"
+    assert cmds[first_nav] == (f"OMP_NUM_THREADS=1 plmd navigate --task iin --episodes {base}/episodes/iin/episodes.json.gz "
+                               f"--num-episodes 50 --seed 1 --strategy iin --plmd {base}/ckpt/plmd-budget --plmd-goal candidate "
+                               f"--plmd-belief chain --out {base}/nav/iin-iin-plmd-budget")
     assert not any(f"--out {base}/ckpt/plmd-budget" in c or "eval-plmd-budget" in c or "on-prior-plmd-budget " in c + " "
                    for c in cmds)
     fresh = [c for c in cmds if "plmd train" in c and "--out " + str(base / "ckpt/strdiffusion") in c]
@@ -108,7 +112,7 @@ def test_the_queue_skips_finished_records_and_resumes_what_a_kill_left_first(q, 
     write_nav(base, "nav/on-prior-ir-sde", "on", "prior", n=10, num=50, plmd={})
     heads, cmds = dry_run(q, capsys, "--runs", str(runs), "--data", data, "--max-jobs", "2")
     assert heads == ["# next: navigate-on-prior-ir-sde (partial: 10/50 episodes; resumes)",
-                     "# then: navigate-iin-iin-plmd-budget"]
+                     "# then: ir-sde-evaluate"]
     assert cmds[0].endswith(f"--out {base}/nav/on-prior-ir-sde")
 
 
