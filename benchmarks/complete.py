@@ -4,7 +4,9 @@
     .venv/bin/python benchmarks/complete.py --device cuda   # on a GPU
 
 Latency is per completion of one partial map (crop, both chains in lockstep, decode, paste) with
-an untrained model of the given architecture: the cost does not depend on the weights. FLOPs count
+an untrained model of the given architecture: the cost does not depend on the weights. With
+`--head categorical` it also times navigation's first-step belief (`Completer.beliefs`: one call
+of each network, what `plmd navigate --plmd` reads by default). FLOPs count
 the multiply-accumulates of every Conv2d and Linear through forward hooks (FLOPs = 2 x MACs);
 elementwise ops are left out, as usual. Each resolution runs in its own subprocess so that peak RSS
 is per resolution.
@@ -96,6 +98,13 @@ def measure(arch: str, resolution: int, steps_list: list[int], device: str, thre
             lat[str(s)] = {"median_s": round(float(np.median(times)), 4), "min_s": round(min(times), 4),
                            "per_network_call_ms": round(1000 * float(np.median(times)) / (s * (2 if model.has_guide else 1)), 2)}
         out["latency_per_completion"] = lat
+        if head == "categorical":  # navigation's first-step belief (--plmd-belief first-step): one call per net
+            times = []
+            for r in range(repeats):
+                t0 = time.perf_counter()
+                completer.beliefs([inp], steps=steps_list[-1], seed=r)
+                times.append(time.perf_counter() - t0)
+            out["latency_first_step_belief"] = {"median_s": round(float(np.median(times)), 4), "min_s": round(min(times), 4)}
         # Linux reports ru_maxrss in KiB.
         out["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
         if device.startswith("cuda"):
