@@ -114,8 +114,7 @@ class SceneRef:
 
 def scene_refs(cfg: CollectConfig) -> list[SceneRef]:
     if cfg.scene_dir is None:
-        from plmd_cli.nav.scenes import house_name
-        from plmd_cli.world.families import procedural_source
+        from plmd_cli.world.families import house_name, procedural_source
 
         return [SceneRef(i, f"h{i:04d}", procedural_source(cfg.seed + i, cfg.family), house_name(cfg.seed + i, cfg.family))
                 for i in range(cfg.scenes)]

@@ -26,7 +26,8 @@ from plmd_cli.core.errors import PlmdError
 from plmd_cli.labelmap import load_palette
 from plmd_cli.nav.config import HELD_OUT_HOUSES, HM3D_GOALS, TASKS, TRAINING_HOUSE_SEEDS
 from plmd_cli.nav.episodes import Episode, image_goal, object_goal
-from plmd_cli.nav.scenes import house_name, load_scene_source, scene_set_id
+from plmd_cli.nav.scenes import load_scene_source, scene_set_id
+from plmd_cli.world.families import house_name
 from plmd_cli.world.types import Pose, SensorSpec
 
 

@@ -19,10 +19,6 @@ SCENE_SUFFIXES = (".json", ".npy", ".npz", ".png", ".glb", ".gltf", ".obj", ".pl
 _HOUSE = re.compile(r"^house-(?:([a-z][a-z0-9]*)-)?(\d{6})$")  # house-005000, house-large-006000
 
 
-def house_name(seed: int, family: str = "default") -> str:
-    return f"house-{seed:06d}" if family == "default" else f"house-{family}-{seed:06d}"
-
-
 def _procedural(m: re.Match) -> str:
     from plmd_cli.world.families import procedural_source
 

@@ -43,6 +43,11 @@ def family_house(family: str, seed: int, **extra):
     return generate_house(int(seed), **family_options(family), **extra)
 
 
+def house_name(seed: int, family: str = DEFAULT_FAMILY) -> str:
+    """The scene id of a procedural house: house-005000, house-large-006000."""
+    return f"house-{seed:06d}" if family == DEFAULT_FAMILY else f"house-{family}-{seed:06d}"
+
+
 def procedural_source(seed: int, family: str = DEFAULT_FAMILY) -> str:
     """The source string load_ref reads: procedural:SEED, or procedural:FAMILY:SEED."""
     family_options(family)

@@ -19,7 +19,8 @@ def test_large_houses_are_large_and_reproducible():
 
 
 def test_sources_and_scene_ids_round_trip():
-    from plmd_cli.nav.scenes import house_name, resolve_scene, scene_set_id
+    from plmd_cli.nav.scenes import resolve_scene, scene_set_id
+    from plmd_cli.world.families import house_name
 
     assert procedural_source(6000, "large") == "procedural:large:6000" and procedural_source(5000) == "procedural:5000"
     assert parse_procedural("procedural:large:6000") == ("large", 6000) and parse_procedural("procedural:7") == ("default", 7)

@@ -52,8 +52,7 @@ def register(app: typer.Typer) -> None:
 
         if out.exists() and not out.is_dir():
             raise PlmdError(f"--out {out} is a file; give a folder for the house JSON files.")
-        from plmd_cli.nav.scenes import house_name
-        from plmd_cli.world.families import DEFAULT_FAMILY, family_options
+        from plmd_cli.world.families import DEFAULT_FAMILY, family_options, house_name
 
         options = {"min_area": 40.0, "max_area": 250.0, "max_rooms": 10} | (family_options(family) if family else {})
         given = {"min_area": min_area, "max_area": max_area, "max_rooms": max_rooms, "corridors": corridors,
