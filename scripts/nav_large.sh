@@ -11,7 +11,7 @@
 #   ROWS="on-fbe on-fbe-plmd" scripts/nav_large.sh    only these rows
 set -euo pipefail
 export PATH="$(pwd)/.venv/bin:$PATH" OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-N=${N:-200}; N_MRON=${N_MRON:-$N}; WORKERS=${WORKERS:-2}; SEED=${SEED:-1}
+N=${N:-200}; N_MRON=${N_MRON:-$N}; N_IIN=${N_IIN:-$N}; WORKERS=${WORKERS:-2}; SEED=${SEED:-1}
 OUT=${OUT:-results/nav-large}
 ONESHOT=${ONESHOT:-checkpoints/oneshot-deep-h420}
 PAPER=(--plmd-goal candidate --plmd-belief chain)
@@ -34,14 +34,20 @@ declare -A ROW=(
   [on-fbe-uniform]="on --strategy fbe --plmd --plmd-belief uniform"
   [on-prior-uniform]="on --strategy prior --plmd --plmd-belief uniform"
   [mron-mcoconav-uniform]="mron --strategy mcoconav --plmd --plmd-belief uniform"
+  [iin-iin]="iin --strategy iin"
+  [iin-iin-plmd]="iin --strategy iin --plmd"
+  [iin-iin-plmd-paper]="iin --strategy iin --plmd ${PAPER[*]}"
+  [iin-iin-uniform]="iin --strategy iin --plmd --plmd-belief uniform"
+  [iin-oracle-map]="iin --strategy oracle-map"
 )
 ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mron-mcoconav-plmd mron-oracle-map
        on-fbe-oneshot on-fbe-plmd-paper mron-mcoconav-uniform on-prior-uniform on-fbe-uniform on-prior-oneshot
-       on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend mron-mcoconav-plmd-paper"
+       on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend mron-mcoconav-plmd-paper
+       iin-iin iin-iin-plmd iin-oracle-map iin-iin-uniform iin-iin-plmd-paper"
 for name in ${ROWS:-$ORDER}; do
   set -- ${ROW[$name]}
   task=$1; shift
-  n=$N; [[ $task == mron ]] && n=$N_MRON
+  n=$N; [[ $task == mron ]] && n=$N_MRON; [[ $task == iin ]] && n=$N_IIN
   echo "== $name ($n episodes)" >&2
   plmd navigate --task "$task" --episodes "$OUT/episodes-$task/episodes.json.gz" --num-episodes "$n" --seed "$SEED" \
     --workers "$WORKERS" "$@" --out "$OUT/$name"
