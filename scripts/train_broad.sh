@@ -58,9 +58,10 @@ plmd train --data runs/data-h60,runs/data-varied,runs/data-apartment --supervisi
 #    collect of runs/data-h60 does not reproduce the pairs results/eval-default was scored on, so the
 #    shipped model is scored again on them; PLMD rows only there, the baselines are in the others).
 plmd evaluate --data runs/data-h60 --split val --checkpoint "$CKPT" --variants plmd,plmd_mode,free,chance --out runs/eval-shipped-h60
+# (The held-out sets have no training pairs of their own, so no retrieval baseline there.)
 for set in loft h60-exported; do
   plmd evaluate --data "runs/data-$set" --split val --checkpoint "$CKPT" --oneshot checkpoints/oneshot-deep-h420 \
-    --out "runs/eval-shipped-$set"
+    --variants plmd,plmd_mode,oneshot,unknown,free,chance --out "runs/eval-shipped-$set"
   plmd evaluate --data "runs/data-$set" --split val --checkpoint "$OUT" --variants plmd,plmd_mode --out "runs/eval-broad-$set"
 done
 plmd evaluate --data runs/data-h60 --split val --checkpoint "$OUT" --variants plmd,plmd_mode --out runs/eval-broad-h60

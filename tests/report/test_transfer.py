@@ -45,7 +45,7 @@ def test_each_set_pairs_models_with_free_fill_chance_and_the_reference(tmp_path,
     report = build_report("transfer", ReportConfig(runs="runs", checkpoint="runs/ckpt/plmd"))
     (table,) = report.tables
     rows = {row.labels: row.cells for row in table.rows}
-    loft = {label: cells for (s, label), cells in rows.items() if s.startswith("loft (2 houses)")}
+    loft = {label: cells for (s, label), cells in rows.items() if s.startswith("data/loft (2 houses)")}
     assert set(loft) == {"unknown filled as free", "chance (random in-house cell)",
                          "PLMD plmd (reference), posterior mode", "PLMD broad, posterior mode"}
     ref, broad = loft["PLMD plmd (reference), posterior mode"], loft["PLMD broad, posterior mode"]
@@ -55,7 +55,7 @@ def test_each_set_pairs_models_with_free_fill_chance_and_the_reference(tmp_path,
     assert "d_psnr_ref" not in ref
     assert broad["d_psnr_ref"].value == 1.5 and broad["d_psnr_ref"].lo == 1.0 and broad["d_psnr_ref"].hi == 2.0
     assert broad["d_hit_ref"].value == 0.5 and broad["d_hit_chance"].value == 0.75
-    assert any(s.startswith("h60 (1 houses)") for s, _ in rows)  # another dataset: a set of its own
+    assert any(s.startswith("data/h60 (1 houses)") for s, _ in rows)  # another dataset: a set of its own
 
 
 def test_the_house_bootstrap_resamples_houses_not_pairs():

@@ -84,7 +84,7 @@ def transfer(ctx) -> Table:
         if run.split == "val":
             doc = loaded[run.rel] = _load(root, run.rel)
             data = (doc.get("dataset") or {}).get("root") or (doc.get("config") or {}).get("data") or "?"
-            groups[(Path(str(data)).name, (doc.get("provenance") or {}).get("dataset_manifest_sha256", ""))].append(run)
+            groups[(str(data), (doc.get("provenance") or {}).get("dataset_manifest_sha256", ""))].append(run)
     for key in sorted(groups):
         docs = {run.rel: loaded[run.rel] for run in sorted(groups[key], key=lambda r: r.rel)}
         common = set.intersection(*({r["id"] for r in d.get("records") or []} for d in docs.values()))
