@@ -72,7 +72,15 @@ class EpisodeSpec:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["houses"] = list(self.houses) if self.scene_dir is None else None
+        # Settings added after episode files were written, recorded only when set: a file generated
+        # again with the same settings keeps its bytes (and its sha256, which pairs runs in reports).
+        for key, default in LATE_FIELDS.items():
+            if d[key] == default:
+                del d[key]
         return d
+
+
+LATE_FIELDS = {"family": "default", "exclude_start_room": False}
 
 
 EPISODE_SETS: dict[str, dict] = {
