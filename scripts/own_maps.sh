@@ -75,17 +75,7 @@ ONESHOT=${ONESHOT:-}
 
 # The fine-tune must build the same networks as CKPT (plmd train --init-from refuses otherwise):
 # read them from its config.json, and collect at its resolution.
-read -r RES MODEL_FLAGS < <("$PY" - "$CKPT/config.json" <<'EOF'
-import json, sys
-m = json.load(open(sys.argv[1]))["model"]
-flags = [f"--variant {m['variant']}", f"--arch {m['arch']}", f"--head {m['head']}", f"--fusion {m['fusion']}",
-         f"--T {m['T']}", f"--schedule {m['schedule']}", f"--prediction {m['prediction']}",
-         f"--default-steps {m['default_steps']}", f"--val-steps {m['default_steps'] or m['T']}"]
-if m.get("self_condition"):
-    flags.append("--self-condition")
-print(m["resolution"], " ".join(flags))
-EOF
-)
+read -r RES MODEL_FLAGS < <("$PY" "$REPO/scripts/model_flags.py" "$CKPT/config.json")
 [ -n "${RES:-}" ] || { echo "own_maps.sh: could not read the model settings from $CKPT/config.json" >&2; exit 2; }
 
 STEP=0
