@@ -4,7 +4,7 @@ aggregates whole, and per pair its id, scene and, of the variants the table show
 chance, the one-shot baseline, PLMD's posterior mode), psnr, semantic_miou, goal_hits and
 goal_hits_prob (floats to 4 decimals). A full record of 456 pairs is ~1 MB; this keeps ~1/5.
 
-    .venv/bin/python scripts/slim_evaluation.py runs/eval-broad-loft results/transfer/eval-broad-loft
+    .venv/bin/python scripts/slim_evaluation.py runs/eval-broad-loft experiments/transfer/eval-broad-loft
 """
 
 import json
