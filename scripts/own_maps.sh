@@ -181,31 +181,12 @@ if [ "$ORACLE" = 1 ]; then
 fi
 took
 
-# 5. The tables: the fine-tune against the baselines, every model side by side, what the plug-in buys.
+# 5. The tables: the fine-tune against the baselines, every model paired with CKPT, what the plug-in buys.
 banner "report"
 plmd report quality --runs "$OUT" --checkpoint "$OUT/ckpt-ft" -f "$REPORT_FORMAT"
 echo
-echo "Every PLMD model on the same val pairs of $DATA, with the same noise (goal hits over the goal trials):"
-"$PY" - "$OUT" "$CKPT" <<'EOF'
-import json, sys
-from pathlib import Path
-out = Path(sys.argv[1])
-rows = [("CKPT (" + sys.argv[2] + ")", "eval-shipped"), ("fine-tuned (ckpt-ft)", "eval-ft"), ("from scratch (ckpt-scratch)", "eval-scratch")]
-cols = [("psnr", "PSNR unknown", 2), ("obstacle_iou", "obstacle IoU", 3), ("semantic_miou", "mIoU", 3),
-        ("goal_hit_rate", "goal hit", 3), ("goal_hit_rate_prob", "goal hit (prob.)", 3)]
-print("| model | variant | pairs | " + " | ".join(c[1] for c in cols) + " | goal trials |")
-print("|---|---|---:|" + "---:|" * (len(cols) + 1))
-for label, name in rows:
-    f = out / name / "evaluation.json"
-    if not f.is_file():
-        continue
-    agg = json.loads(f.read_text())["aggregate"]
-    for v in ("plmd", "plmd_mode"):
-        a = agg.get(v, {})
-        cells = ["--" if a.get(k) is None else f"{a[k]:.{d}f}" for k, _, d in cols]
-        print(f"| {label} | {'one sample' if v == 'plmd' else 'posterior mode'} | {a.get('pairs', '--')} | "
-              + " | ".join(cells) + f" | {a.get('goal_trials', '--')} |")
-EOF
+# Every PLMD model on the same val pairs, paired with free-fill, chance and CKPT (bootstrap over houses).
+plmd report transfer --runs "$OUT" --checkpoint "$CKPT" -f "$REPORT_FORMAT"
 echo
 plmd report gain --runs "$OUT" -f "$REPORT_FORMAT"
 took

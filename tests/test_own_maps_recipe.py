@@ -122,7 +122,9 @@ def test_the_own_maps_recipe_runs_every_stage(tmp_path, cli):
 
     # 5. The report: the quality table, every model side by side, the paired gain table.
     assert "Map quality against the baselines" in log and "| PLMD, posterior mode |" in log
-    comparison = [line for line in log.splitlines() if line.startswith(("| CKPT", "| fine-tuned", "| from scratch"))]
-    assert len(comparison) == 6 and all(f"| {len(val_ids)} |" in line for line in comparison)
+    comparison = [line for line in log.splitlines() if "posterior mode" in line and line.startswith("| ") and "(1 houses)" in line]
+    labels = {line.split(" | ")[1] for line in comparison}
+    assert labels == {"PLMD tiny-ckpt (reference), posterior mode", "PLMD ckpt-ft, posterior mode", "PLMD ckpt-scratch, posterior mode"}
+    assert all(f"| {len(val_ids)} |" in line for line in comparison)
     assert "What the plug-in buys" in log and "(first step, frontier" in log and "GT label maps" in log
     print(f"own_maps.sh at toy size: {seconds:.1f} s")
