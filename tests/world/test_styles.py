@@ -57,7 +57,9 @@ def test_open_plan_builds_no_wall_between_public_rooms():
                     assert wall <= 0.1 + 1e-6, (seed, h.rooms[i].name, h.rooms[j].name, wall)  # the corner stubs only
                     opened += 1
         # the opening is recorded as a wall-high door, so the rooms stay adjacent for every consumer
-        assert all(d.height == pytest.approx(h.wall_height) or d.height < 2.2 for d in h.doors)
+        walls_gone = sum(1 for i, j in _pairs(h) if h.rooms[i].type in PUBLIC_ROOMS and h.rooms[j].type in PUBLIC_ROOMS
+                         and _walls_on(h, i, j)[1] >= 1.3)
+        assert sum(d.height == pytest.approx(h.wall_height) for d in h.doors) == walls_gone
     assert opened >= 10
     plain = generate_house(3)
     assert all(d.height < 2.2 for d in plain.doors)

@@ -41,6 +41,11 @@ def house_bootstrap(diffs: list[float], houses: list[str], resamples: int = BOOT
     return float(sum(diffs) / len(diffs)), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
+def _paired(diffs_by_house: list[tuple[float, str]]):
+    """(house_bootstrap of the differences, their count) from (difference, house) pairs."""
+    return house_bootstrap([d for d, _ in diffs_by_house], [h for _, h in diffs_by_house]), len(diffs_by_house)
+
+
 def _diff_cell(result, n: int, source: Source) -> Cell:
     if result is None:
         return Cell()
@@ -78,7 +83,7 @@ def transfer(ctx) -> Table:
                   f"houses ({BOOTSTRAP:,} resamples); reference: the --checkpoint model (default: the shipped one).",
                   ("set", "method"), _columns(), name_labels=2)
     root = ctx.records.root
-    groups: dict[tuple[str, str], list] = defaultdict(list)  # (dataset folder name, manifest sha) -> runs
+    groups: dict[tuple[str, str], list] = defaultdict(list)  # (dataset path, manifest sha) -> runs
     loaded = {}
     for run in ctx.records.evals:
         if run.split == "val":
@@ -120,13 +125,11 @@ def transfer(ctx) -> Table:
 
         def paired_psnr(a, b):
             pa, pb = values(*a, "psnr"), values(*b, "psnr")
-            keep = [(x - y, house[i]) for x, y, i in zip(pa, pb, ids) if x is not None and y is not None]
-            return house_bootstrap([d for d, _ in keep], [h for _, h in keep]), len(keep)
+            return _paired([(x - y, house[i]) for x, y, i in zip(pa, pb, ids) if x is not None and y is not None])
 
         def paired_hits(a, b, b_key):
             ta, tb = trials(*a, "goal_hits_prob"), trials(*b, b_key)
-            keep = [(x[c] - y[c], house[i]) for x, y, i in zip(ta, tb, ids) for c in x if c in y]
-            return house_bootstrap([d for d, _ in keep], [h for _, h in keep]), len(keep)
+            return _paired([(x[c] - y[c], house[i]) for x, y, i in zip(ta, tb, ids) for c in x if c in y])
 
         free = next(((rel, v) for _, rel, v, _ in rows if v == "free"), None)
         chance = next(((rel, v) for _, rel, v, _ in rows if v == "chance"), None)
@@ -141,7 +144,7 @@ def transfer(ctx) -> Table:
                      "semantic_miou": Cell(float(np.mean(miou)), len(miou), source=src) if miou and variant != "chance" else Cell()}
             hit_key = "goal_hits" if variant == "chance" else "goal_hits_prob"
             hits = [v for t in trials(rel, variant, hit_key) for v in t.values()]
-            if hits and variant not in ("free",):
+            if hits and variant != "free":
                 cells["hit"] = Cell(float(np.mean(hits)), len(hits), source=src)
             if variant not in ("free", "chance"):
                 if free is not None:
