@@ -181,7 +181,7 @@ class GoalFollower:
     def towards(self, plan: Plan, goal: np.ndarray) -> tuple[Action | None, bool]:
         """(action, False) while walking; (None, True) once within reach of `goal` (a window mask);
         (None, False) when no short-term goal leads closer (unreachable from here)."""
-        dist = self.planner.distance_to(plan.traversible, goal)
+        dist = self.planner.distance_to_reach(plan.traversible, goal, plan.agent_rc)
         stg, reached = self.planner.short_term_goal(dist, plan.agent_rc)
         if reached or stg == plan.agent_rc:
             return None, reached

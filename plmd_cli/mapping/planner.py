@@ -61,19 +61,47 @@ def known_window(known: np.ndarray, extra: list[tuple[int, int]], margin: int) -
     )
 
 
-def geodesic_distance(traversible: np.ndarray, sources: np.ndarray) -> np.ndarray:
-    """Geodesic distance in cells from `sources` through `traversible`; inf where unreachable."""
+def geodesic_distance(traversible: np.ndarray, sources: np.ndarray, band: float = 0.0) -> np.ndarray:
+    """Geodesic distance in cells from `sources` through `traversible`; inf where unreachable.
+
+    With `band` > 0 the march stops once it passes that distance: every cell nearer than `band`
+    has its exact value (fast marching settles cells in order of distance), the rest read inf.
+    """
     if not sources.any():
         return np.full(traversible.shape, np.inf)
     phi = np.ma.MaskedArray(np.ones(traversible.shape), mask=~(traversible | sources))
     phi[sources] = 0.0
     try:
-        d = skfmm.distance(phi, dx=1.0)
+        d = skfmm.distance(phi, dx=1.0, narrow=band)
     except ValueError:  # no zero contour inside the unmasked region
         return np.full(traversible.shape, np.inf)
     out = np.ma.filled(d.astype(np.float64), np.inf)
     out[sources] = 0.0
     return out
+
+
+def distance_to_reach(traversible: np.ndarray, goal: np.ndarray, agent_rc: tuple[int, int]) -> np.ndarray:
+    """The goal's distance field, exact on every cell no farther from the goal than the agent.
+
+    That is all a step towards the goal reads (the lowest cell around the agent), and marching only
+    that far is 2-3x cheaper than the whole window: most goals are a frontier a few metres away.
+    The band starts at twice the straight-line distance (a lower bound of the geodesic one) and
+    doubles until the agent is inside it, or the march ends short of it (the agent is cut off).
+    """
+    if not goal.any():
+        return np.full(traversible.shape, np.inf)
+    gr, gc = np.nonzero(goal)
+    band = 2.0 * float(np.sqrt(((gr - agent_rc[0]) ** 2 + (gc - agent_rc[1]) ** 2).min())) + 40.0
+    whole = 2.0 * float(np.hypot(*traversible.shape))
+    while band < whole:
+        dist = geodesic_distance(traversible, goal, band)
+        if dist[agent_rc] < band - 1.0:
+            return dist
+        settled = dist[np.isfinite(dist)]
+        if settled.size and settled.max() < band - 2.0:  # nothing left to march: unreachable
+            return dist
+        band *= 2.0
+    return geodesic_distance(traversible, goal)
 
 
 class FMMPlanner:
@@ -93,6 +121,9 @@ class FMMPlanner:
 
     def distance_to(self, trav: np.ndarray, goal: np.ndarray) -> np.ndarray:
         return geodesic_distance(trav, goal)
+
+    def distance_to_reach(self, trav: np.ndarray, goal: np.ndarray, agent_rc: tuple[int, int]) -> np.ndarray:
+        return distance_to_reach(trav, goal, agent_rc)
 
     def heading_target(self, dist: np.ndarray, trav: np.ndarray, agent_rc: tuple[int, int],
                        stg: tuple[int, int]) -> tuple[int, int]:

@@ -18,6 +18,7 @@ of its co-occurrence score and its share of the goal mass, minus the same distan
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -48,7 +49,7 @@ class Coordinator:
     def team_map(self) -> np.ndarray:
         step = sum(r.steps for r in self.team.robots)
         if step != self._map_step:
-            self._map = np.max(np.stack([r.mapper.map_tensor for r in self.team.robots]), axis=0)
+            self._map = functools.reduce(np.maximum, [r.mapper.map_tensor for r in self.team.robots])
             self._map_step = step
         return self._map
 
