@@ -447,8 +447,9 @@ def test_cli_lists_the_same_tables_as_the_registry():
 def test_all_renders_every_table_and_report_does_not_import_torch(root):
     report = build_report("all", CFG)
     names = list(TABLES)
+    # tables that build two: efficiency (FLOPs, time share) and variants (maps, navigation)
     assert [t.name for t in report.tables] == [*names[: names.index("efficiency") + 1], "efficiency-time",
-                                               *names[names.index("efficiency") + 1 :]]
+                                               *names[names.index("efficiency") + 1 :], "variants-navigation"]
     code = ("import sys; from plmd_cli.report.build import ReportConfig, build_report; "
             "build_report('all', ReportConfig(runs='runs', checkpoint='ckpt/plmd')); "
             "assert 'torch' not in sys.modules, 'torch imported'")

@@ -14,7 +14,7 @@ from plmd_cli.core.errors import PlmdError
 FORMAT_HELP = "rich (terminal) | markdown | latex | csv | json."
 # Spelled out so that `plmd --help` need not import the report package (a test keeps it in step).
 TABLE_NAMES = ("main", "diffusion", "ablations", "frequency", "cluster-weights", "steps", "network", "memorization",
-               "quality", "goals", "efficiency", "gain", "transfer", "all")
+               "quality", "goals", "efficiency", "gain", "transfer", "variants", "all")
 
 
 def _strategies(text: str | None) -> tuple[tuple[str, str], ...]:

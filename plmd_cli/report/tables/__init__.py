@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from plmd_cli.report.tables import efficiency, gain, maps, nav, transfer
+from plmd_cli.report.tables import efficiency, gain, maps, nav, transfer, variants
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,8 @@ TABLES: dict[str, TableDef] = {
                      "issue 30 (the paper's 29 % / 50 % of the gap)"),
     "transfer": TableDef(transfer.transfer, "every PLMD model on every held-out set: paired against free-fill, chance "
                          "and the reference model", "issue 31"),
+    "variants": TableDef(variants.variants, "every model against the reference (--checkpoint) on the same pairs and "
+                         "episodes: the paired differences behind Tables 2 and 3", "issue 33"),
 }
 
 
