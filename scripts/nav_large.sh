@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's navigation-gain table on the large episode set (houses 6000-6039 of the large
 # family, 150-400 m2, goals 10-40 m away and never in the start room): each strategy alone, with
-# the shipped plug-in (first-step belief, frontier values), with the paper's plug-in (chain, goal
-# candidate), with the one-shot baseline's belief, with the uniform control (the frontier rule on a
+# the shipped plug-in (first-step belief, frontier values), the same with the chain's belief, with the
+# paper's plug-in (chain, goal candidate), with the one-shot baseline's belief, with the uniform control (the frontier rule on a
 # belief that knows nothing: what the rule buys without a model), and oracle-map, all on the same committed
 # episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
 # first), each resumes where it stopped, and N caps the episodes per row (rerun with a larger N to
@@ -29,6 +29,8 @@ declare -A ROW=(
   [on-prior-oneshot]="on --strategy prior --plmd $ONESHOT"
   [on-prior-plmd-paper]="on --strategy prior --plmd ${PAPER[*]}"
   [on-fbe-plmd-chain]="on --strategy fbe --plmd --plmd-belief chain"
+  [on-prior-plmd-chain]="on --strategy prior --plmd --plmd-belief chain"
+  [mron-mcoconav-plmd-chain]="mron --strategy mcoconav --plmd --plmd-belief chain"
   [on-prior-plmd-blend]="on --strategy prior --plmd --plmd-goal blend"
   [mron-mcoconav-plmd-paper]="mron --strategy mcoconav --plmd ${PAPER[*]}"
   [on-fbe-uniform]="on --strategy fbe --plmd --plmd-belief uniform"
@@ -42,7 +44,8 @@ declare -A ROW=(
 )
 ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mron-mcoconav-plmd mron-oracle-map
        on-fbe-oneshot on-fbe-plmd-paper mron-mcoconav-uniform on-prior-uniform on-fbe-uniform on-prior-oneshot
-       on-prior-plmd-paper on-fbe-plmd-chain on-prior-plmd-blend mron-mcoconav-plmd-paper
+       on-fbe-plmd-chain on-prior-plmd-chain mron-mcoconav-plmd-chain
+       on-prior-plmd-paper on-prior-plmd-blend mron-mcoconav-plmd-paper
        iin-iin iin-iin-plmd iin-oracle-map iin-iin-uniform iin-iin-plmd-paper"
 for name in ${ROWS:-$ORDER}; do
   set -- ${ROW[$name]}
