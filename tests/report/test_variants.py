@@ -80,3 +80,32 @@ def test_the_variants_report_renders_through_the_cli(tmp_path, cli):
     assert r.code == 0, r.err
     names = [t["name"] for t in json.loads(r.out)["tables"]]
     assert names == ["variants", "variants-navigation"]
+
+
+def test_a_slimmed_record_gives_the_same_variants_table(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    monkeypatch.chdir(tmp_path)
+    write_checkpoint(Path("ckpt/plmd"), sha=SHA_DEFAULT)
+    write_checkpoint(Path("ckpt/ir-sde"), variant="ir-sde", sha=SHA_IRSDE)
+    rows = [_pair(i, 11.0 + i / 7, 8.0 - i / 9, i % 3 == 0) for i in range(6)]
+    for r in rows:  # what evaluate writes besides: other variants and metrics the table does not read
+        r["variants"]["free"] = {"psnr": 9.0, "boundary_f1": 0.5}
+        r["variants"]["plmd_mode"]["obstacle_iou"] = 0.3
+    _evaluation(Path("full/eval-ref"), "ckpt/plmd", SHA_DEFAULT, "plmd", rows)
+    _evaluation(Path("full/eval-irsde"), "ckpt/ir-sde", SHA_IRSDE, "ir-sde", [_pair(i, 10.5, 8.5, True) for i in range(6)])
+    script = Path(__file__).resolve().parents[2] / "scripts" / "slim_evaluation.py"
+    for name in ("eval-ref", "eval-irsde"):
+        subprocess.run([sys.executable, script, "--for", "variants", f"full/{name}", f"slim/{name}"], check=True,
+                       capture_output=True)
+    assert "boundary_f1" not in Path("slim/eval-ref/evaluation.json").read_text()
+
+    def cells(runs):  # to 3 decimals: the slim copy rounds every float to 4
+        (maps, _) = build_report("variants", ReportConfig(runs=runs, checkpoint="ckpt/plmd")).tables
+        r3 = lambda x: round(x, 3) if isinstance(x, float) else x  # noqa: E731
+        return [(row.labels[1], {k: (r3(c.value), r3(c.lo), r3(c.hi), c.n) for k, c in row.cells.items()})
+                for row in maps.rows]
+
+    full = cells("full")
+    assert len(full) == 2 and cells("slim") == full
