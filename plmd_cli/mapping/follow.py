@@ -98,7 +98,8 @@ class Plan:
         if radius_cells <= 0:
             return seed
         ring = ndimage.distance_transform_edt(~seed) <= escape_cells
-        near = geodesic_distance(~self.obstacle | ring, seed) <= radius_cells
+        # marching stops just past the radius: every cell within it has its exact distance
+        near = geodesic_distance(~self.obstacle | ring, seed, band=radius_cells + 2.0) <= radius_cells
         if avoid is not None:
             near &= ~self.window.crop(avoid)
         goal = near & self.traversible

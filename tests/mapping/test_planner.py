@@ -57,3 +57,16 @@ def test_banded_field_reports_an_agent_cut_off_from_the_goal():
     banded = distance_to_reach(trav, goal, (10, 20))
     assert np.isinf(banded[10, 20])
     assert np.array_equal(np.isfinite(banded), np.isfinite(geodesic_distance(trav, goal)))
+
+
+@pytest.mark.parametrize("band", [5.0, 22.0, 60.0])
+def test_a_banded_march_is_exact_inside_its_band_and_unknown_beyond(band):
+    trav = _maze(7)
+    src = np.zeros_like(trav)
+    src[80, 80] = True
+    trav[80, 80] = True
+    whole, banded = geodesic_distance(trav, src), geodesic_distance(trav, src, band)
+    inside = whole < band
+    assert inside.sum() > 1
+    assert np.array_equal(banded[inside], whole[inside])
+    assert np.isinf(banded[whole > band + 2]).all()
