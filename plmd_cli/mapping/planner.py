@@ -16,9 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import skfmm
-from scipy import ndimage
 
-from plmd_cli.mapping.disc import disk
+from plmd_cli.mapping.disc import dilate, disk
 from plmd_cli.world.types import Action
 
 
@@ -110,7 +109,7 @@ class FMMPlanner:
         self._selem = disk(self.config.obstacle_dilation_cells)
 
     def traversible(self, obstacle: np.ndarray, blocked: np.ndarray | None, agent_rc: tuple[int, int]) -> np.ndarray:
-        trav = ~ndimage.binary_dilation(obstacle, structure=self._selem)
+        trav = ~dilate(obstacle, self._selem)
         if blocked is not None:  # centre positions known to collide: already in agent-centre space
             trav &= ~blocked
         # the agent is standing here, so its own neighbourhood is free whatever the map says

@@ -1,8 +1,9 @@
-"""stamp_disc: the one disc every map layer stamps (agent footprint, chosen and retired goals)."""
+"""stamp_disc: the one disc every map layer stamps (agent footprint, chosen and retired goals); dilate."""
 
 import numpy as np
+from scipy import ndimage
 
-from plmd_cli.mapping.disc import disk, stamp_disc
+from plmd_cli.mapping.disc import dilate, disk, stamp_disc
 
 
 def test_stamp_matches_disk_inside_and_clips_at_the_border():
@@ -26,3 +27,11 @@ def test_stamp_overwrites_or_adds():
     stamp_disc(h, (4, 4), 2, 1.0, add=True)
     stamp_disc(h, (4, 5), 2, 1.0, add=True)
     assert h[4, 4] == 2.0 and h[4, 2] == 1.0 and h[4, 7] == 1.0 and h[0, 0] == 0.0
+
+
+def test_dilate_matches_scipy_binary_dilation_up_to_the_border():
+    rng = np.random.default_rng(3)
+    for radius in (1, 4, 6):
+        mask = rng.random((97, 61)) < 0.02
+        mask[0, :] = mask[:, -1] = True  # cells on the border spread inwards only
+        assert np.array_equal(dilate(mask, disk(radius)), ndimage.binary_dilation(mask, structure=disk(radius)))
