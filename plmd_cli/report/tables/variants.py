@@ -118,9 +118,13 @@ def _map_cells(mine: dict, ref: dict, ids: list[str], house: dict, src: Source, 
 
 
 # ---- navigation -------------------------------------------------------------------------------
+def _schedule(assist) -> tuple:
+    """The settings a model row and its reference must share (all but Table 3's plug-in ablations)."""
+    return (assist.diffuse, assist.steps, assist.samples, assist.weights, assist.goal, assist.belief)
+
+
 def _settings(assist) -> tuple:
-    return (assist.diffuse, assist.steps, assist.samples, assist.weights, assist.goal, assist.belief,
-            assist.clustering, assist.image_replacement)
+    return _schedule(assist) + (assist.clustering, assist.image_replacement)
 
 
 def _default_plugin(assist) -> bool:
@@ -186,5 +190,5 @@ def _reference_for(run, refs: list):
         return same[0] if same else None
     if _default_plugin(run.assist):
         return None
-    plain = [r for r in refs if _default_plugin(r.assist) and _settings(r.assist)[:6] == _settings(run.assist)[:6]]
+    plain = [r for r in refs if _default_plugin(r.assist) and _schedule(r.assist) == _schedule(run.assist)]
     return plain[0] if plain else None
