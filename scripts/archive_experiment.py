@@ -3,9 +3,9 @@
     .venv/bin/python scripts/archive_experiment.py runs/eval-views8 experiments/eval-views8
     .venv/bin/python scripts/archive_experiment.py experiments/tta-probe experiments/tta-probe --from-git experiments/tta-probe
 
-results/ holds only the records the README's tables read (scripts/publish_results.sh); a record
-of an experiment goes to experiments/<name>/ through this script instead, so that the folder stays
-small. Every file of SOURCE is copied except:
+results/ holds only the records the README's tables read (scripts/publish_results.sh, which
+copies its evaluations through this script too: the tables read their aggregates); a record of an
+experiment goes to experiments/<name>/ through this script instead, so that the folder stays small. Every file of SOURCE is copied except:
 
 - evaluation.json: the per-pair "records" list is dropped, after the per-category goal hits it
   holds are folded into the aggregate (so `plmd report quality|goals --runs experiments/<name>`
@@ -71,14 +71,15 @@ def strip_probe(doc: dict, where: dict) -> dict:
     return out
 
 
-def archive(src: Path, dst: Path, from_git: str | None = None) -> list[tuple[str, int, int]]:
-    """Copy src into dst as described above; returns (file, bytes before, bytes after)."""
+def archive(src: Path, dst: Path, from_git: str | None = None, only: list[str] | None = None) -> list[tuple[str, int, int]]:
+    """Copy src into dst as described above (`only`: just the files of these names); returns
+    (file, bytes before, bytes after)."""
     if not src.is_dir():
         raise SystemExit(f"{src} is not a folder")
     done = []
     for f in sorted(p for p in src.rglob("*") if p.is_file()):
         rel = f.relative_to(src)
-        if f.name in SKIP_FILES or SKIP_DIRS & set(rel.parts[:-1]):
+        if f.name in SKIP_FILES or SKIP_DIRS & set(rel.parts[:-1]) or (only and f.name not in only):
             continue
         target = dst / rel
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -106,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("source", type=Path, help="a record folder (runs/eval-x, a probe's output folder)")
     ap.add_argument("dest", type=Path, help="experiments/<name>")
     ap.add_argument("--from-git", default=None, help="the path whose git history keeps the full record")
+    ap.add_argument("--only", nargs="+", default=None, metavar="NAME", help="copy only the files of these names")
     args = ap.parse_args(argv)
-    done = archive(args.source, args.dest, args.from_git)
+    done = archive(args.source, args.dest, args.from_git, args.only)
     print(json.dumps({"dest": str(args.dest), "files": [{"file": f, "bytes": a, "kept": b} for f, a, b in done],
                       "bytes": sum(a for _, a, _ in done), "kept": sum(b for _, _, b in done)}, indent=1))
     return 0

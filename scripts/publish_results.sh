@@ -3,7 +3,8 @@
 #   plmd report main --runs results      (and every other table)
 # reproduces the README on a fresh clone. Only those records travel: the navigation runs
 # (run.json, episodes.jsonl, summary.json and the episode file), the evaluations the map-quality
-# tables read (EVALS, default: eval-default and eval-oracles; evaluation.json and grid.png) and the
+# tables read (EVALS, default: eval-default and eval-oracles; evaluation.json without its per-pair
+# list, which scripts/archive_experiment.py folds into the aggregates the tables read, and grid.png) and the
 # product's benchmarks (benchmark.json, and train_speed.json, which plmd report does not read).
 # Any other record is an experiment: archive it with
 #   .venv/bin/python scripts/archive_experiment.py runs/NAME experiments/NAME
@@ -18,7 +19,8 @@ for d in "$SRC"/nav/*/; do
 done
 for n in $EVALS; do
   [[ -f $SRC/$n/evaluation.json ]] || continue
-  copy "$n" "$n" evaluation.json grid.png
+  "${PYTHON:-.venv/bin/python}" "$(dirname "$0")/archive_experiment.py" "$SRC/$n" "$DST/$n" \
+    --only evaluation.json grid.png >/dev/null
 done
 for d in "$SRC"/bench-*/; do
   [[ -d $d ]] || continue; n=$(basename "$d")

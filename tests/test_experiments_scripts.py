@@ -11,6 +11,7 @@ training, so they are parsed (bash -n) and every repository path they name must 
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -138,7 +139,11 @@ def test_publish_results_copies_only_the_records_the_tables_read(tmp_path):
     (runs / "bench-complete").mkdir()
     (runs / "bench-complete" / "benchmark.json").write_text("{}")
     subprocess.run(["bash", str(ROOT / "scripts" / "publish_results.sh"), str(runs), str(tmp_path / "results")],
-                   check=True, capture_output=True, text=True)
+                   check=True, capture_output=True, text=True, env={**os.environ, "PYTHON": sys.executable})
     got = sorted(p.relative_to(tmp_path / "results").as_posix() for p in (tmp_path / "results").rglob("*") if p.is_file())
     assert got == ["bench-complete/benchmark.json", "eval-default/evaluation.json", "eval-default/grid.png",
                    "eval-oracles/evaluation.json", "eval-oracles/grid.png", "nav/on-fbe/episodes.jsonl", "nav/on-fbe/run.json"]
+    # the tables read the aggregates: the per-pair list stays behind, its goal hits folded in
+    doc = json.loads((tmp_path / "results" / "eval-default" / "evaluation.json").read_text())
+    assert "records" not in doc and doc["archived"]["records"] == 4
+    assert doc["aggregate"]["plmd"]["goal_hits_by_category"]
