@@ -2,6 +2,7 @@
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/frontier_choice.py [--episodes 30] [--strategy fbe]
         [--episodes-file results/nav-large/episodes-on/episodes.json.gz] [--checkpoint C] [--out F.json]
+    .venv/bin/python benchmarks/frontier_choice.py --rescore F.json     # score saved decisions again
 
 Navigation with the shipped plug-in (first-step belief, frontier values) runs as `plmd navigate
 --plmd` does, and at every frontier decision it takes, the frontier values are computed three times
@@ -111,13 +112,29 @@ def choice_of(pieces: dict, belief: str) -> int | None:
     return max(vals, key=vals.get) if vals else None
 
 
-def _bootstrap(per_episode: dict[str, list[float]], resamples: int = 2000, seed: int = 0) -> dict:
-    sums = np.array([sum(v) for v in per_episode.values()])
-    counts = np.array([len(v) for v in per_episode.values()])
-    idx = np.random.default_rng(seed).integers(0, len(sums), size=(resamples, len(sums)))
-    means = sums[idx].sum(axis=1) / counts[idx].sum(axis=1)
-    return {"mean": round(float(sums.sum() / counts.sum()), 4), "ci95": [round(float(np.percentile(means, 2.5)), 4),
-                                                                        round(float(np.percentile(means, 97.5)), 4)]}
+def _bootstrap(per_episode: dict[str, list[float]]) -> dict:
+    """Mean and 95 % interval resampling whole episodes (report transfer's house bootstrap)."""
+    from plmd_cli.report.tables.transfer import house_bootstrap
+
+    values = [v for vs in per_episode.values() for v in vs]
+    groups = [e for e, vs in per_episode.items() for _ in vs]
+    mean, lo, hi = house_bootstrap(values, groups)
+    return {"mean": round(mean, 4), "ci95": [round(lo, 4), round(hi, 4)]}
+
+
+def mass_weighted_path(decisions: list[dict]) -> dict:
+    """Per belief, the median over decisions of the mass-weighted mean path length (metres) to the
+    mass behind the frontiers: how far from the robot each belief puts the goal."""
+    out = {}
+    for belief in ("model", "uniform", "truth"):
+        per = []
+        for d in decisions:
+            mc = [p[belief] for p in d["pieces"].values() if belief in p and p[belief][0] > 0 and np.isfinite(p[belief][1])]
+            if mc:
+                per.append(sum(m * c for m, c in mc) / sum(m for m, _ in mc))
+        if per:
+            out[belief] = round(float(np.median(per)), 2)
+    return out
 
 
 def score(decisions: list[dict], rules: dict) -> dict:
@@ -154,6 +171,11 @@ def rules() -> dict:
     return out
 
 
+def summary(decisions: list[dict]) -> dict:
+    return {"decisions": len(decisions), "mass_weighted_path_m": mass_weighted_path(decisions),
+            "by_rule": score(decisions, rules())}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--episodes-file", default="results/nav-large/episodes-on/episodes.json.gz")
@@ -162,7 +184,13 @@ def main() -> None:
     ap.add_argument("--checkpoint", default=None, help="default: the shipped checkpoint")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", default=None, help="also write the document (with every decision) here")
+    ap.add_argument("--rescore", default=None, metavar="OUT", help="score the decisions of an earlier --out again, no run")
     args = ap.parse_args()
+    if args.rescore:
+        doc = json.loads(Path(args.rescore).read_text())
+        decisions = doc.pop("decision_records")
+        print(json.dumps(doc | summary(decisions), indent=1))
+        return
 
     from plmd_cli.core.provenance import machine
     from plmd_cli.diffusion.config import default_checkpoint_dir
@@ -196,8 +224,7 @@ def main() -> None:
            "machine": machine() | {"omp_num_threads": os.environ.get("OMP_NUM_THREADS")},
            "episodes_file": args.episodes_file, "episodes": len(episodes), "strategy": args.strategy,
            "checkpoint": plug.checkpoint, "sr": round(float(np.mean([r.get("success", 0) for r in records])), 4),
-           "seconds": round(time.perf_counter() - t0, 1), "decisions": len(log.decisions),
-           "by_rule": score(log.decisions, rules())}
+           "seconds": round(time.perf_counter() - t0, 1)} | summary(log.decisions)
     print(json.dumps(doc, indent=1))
     if args.out:
         Path(args.out).write_text(json.dumps(doc | {"decision_records": log.decisions}) + "\n")
