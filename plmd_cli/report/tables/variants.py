@@ -25,7 +25,7 @@ import numpy as np
 
 from plmd_cli.report.cells import Cell, Column, Row, Source, Table
 from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS, ModelSpec
-from plmd_cli.report.tables.gain import _by_episode, _differences, _plain, mcnemar_p, plugin_label
+from plmd_cli.report.tables.gain import _paired as _paired_runs, _plain, plugin_label
 from plmd_cli.report.tables.transfer import _diff_cell, _load, _paired, _trials
 
 MAP_METRICS = (  # (column key, record variant, metric, header, digits)
@@ -162,7 +162,7 @@ def _navigation(ctx) -> Table:
         for k, base in enumerate(r for r in refs if r.rel in paired):
             table.rows.append(Row((name, _nav_label(base, ctx.default_sha)), _plain(base), rule=k == 0))
             for run in paired[base.rel]:
-                table.rows.append(Row((name, "  " + _nav_label(run, ctx.default_sha)), _nav_cells(run, base)))
+                table.rows.append(Row((name, "  " + _nav_label(run, ctx.default_sha)), _paired_runs(run, base, None)))
     if not table.rows:
         table.notes.append("no plug-in run of the reference model (--checkpoint) yet.")
     return table
@@ -172,15 +172,6 @@ def _nav_label(run, default_sha: str | None) -> str:
     """gain's plug-in label (model, belief, goal rule, settings), the reference named as such."""
     label = plugin_label(run, default_sha).removeprefix("+ ")
     return label + (" [reference]" if run.assist.model.sha256 == default_sha else "")
-
-
-def _nav_cells(run, base) -> dict[str, Cell]:
-    cells = _plain(run) | _differences(run, base)
-    mine, theirs = _by_episode(run), _by_episode(base)
-    ids = sorted(set(mine) & set(theirs))
-    cells["p"] = Cell(value=mcnemar_p([bool(mine[i].get("success")) for i in ids],
-                                      [bool(theirs[i].get("success")) for i in ids]), n=len(ids))
-    return cells
 
 
 def _reference_for(run, refs: list):
