@@ -34,10 +34,12 @@ if [[ $WHICH != plmd ]]; then
   for s in mcoconav oracle-map; do nav mron --strategy $s --out runs/nav/mron-$s; done
 fi
 if [[ $WHICH == ablations ]]; then
-  nav on --strategy prior --plmd $CKPT $PAPER --no-clustering --out runs/nav/on-prior-plmd-noclustering
-  nav on --strategy prior --plmd $CKPT $PAPER --image-replacement --out runs/nav/on-prior-plmd-imagereplacement
-  nav on --strategy prior --plmd $CKPT $PAPER --diffuse-steps 100 --out runs/nav/on-prior-plmd-T100
-  plmd report ablations --runs runs/nav
+  # beside runs/nav, not in it: no README table reads them, so publish_results.sh leaves them out
+  # (their records: experiments/nav-small-ablations/)
+  nav on --strategy prior --plmd $CKPT $PAPER --no-clustering --out runs/nav-ablations/on-prior-plmd-noclustering
+  nav on --strategy prior --plmd $CKPT $PAPER --image-replacement --out runs/nav-ablations/on-prior-plmd-imagereplacement
+  nav on --strategy prior --plmd $CKPT $PAPER --diffuse-steps 100 --out runs/nav-ablations/on-prior-plmd-T100
+  plmd report ablations --runs runs
   exit 0
 fi
 if [[ $WHICH != base ]]; then
