@@ -234,6 +234,17 @@ def plmd_command(argv, name: str) -> tuple[str, ...] | None:
     return ("plmd", *argv[argv.index(name):])
 
 
+def explicit_plugin(command: tuple[str, ...] | None, assist: "Assist | None") -> tuple[str, ...] | None:
+    """The recorded command with the plug-in settings it left to their defaults spelled out, so it
+    reruns what was recorded even after a default changed (a bare `--plmd` recorded before
+    --plmd-goal / --plmd-belief existed ran the paper's candidate on the chain)."""
+    if command is None or assist is None:
+        return command
+    extra = [(flag, value) for flag, value in (("--plmd-goal", assist.goal), ("--plmd-belief", assist.belief))
+             if flag not in command and not any(a.startswith(flag + "=") for a in command)]
+    return (*command, *(x for pair in extra for x in pair))
+
+
 def _episode(line: dict, where: str) -> dict:
     if not isinstance(line, dict):
         raise BadRecord(f"{where} is not a JSON object")
@@ -309,7 +320,7 @@ def read_navigation(folder: Path, rel: str, roots: list[Path]) -> NavRun:
                             if k not in ("task", "strategy")))
     return NavRun(rel, task.lower(), strategy, assist, doc.get("scene_set"), doc.get("episodes_file"), doc.get("episodes_sha256"),
                   n if isinstance(n, int) else None, doc.get("seed"), tuple(episodes), _machine(doc), doc.get("device"),
-                  dups, shard, plmd_command(doc.get("command"), "navigate"), settings,
+                  dups, shard, explicit_plugin(plmd_command(doc.get("command"), "navigate"), assist), settings,
                   tuple(x for x in (doc.get("skipped") or []) if isinstance(x, dict) and "episode_id" in x))
 
 

@@ -252,9 +252,23 @@ def test_an_unfinished_run_is_shown_with_its_n_and_planned_to_finish(root):
     c = cell(report, "Image Replacement", "mron_sr")
     assert c.partial and c.n == 6
     jobs = [j for j in make_plan(report, CFG).jobs if "nav-mron-mcoconav-plmd-imgrep" in j.shell()]
-    # Its recorded command, as a user types it (the record holds the full path of the plmd script).
-    assert [j.shell() for j in jobs] == ["plmd navigate --task mron --strategy mcoconav --out runs/nav-mron-mcoconav-plmd-imgrep"]
+    # Its recorded command, as a user types it (the record holds the full path of the plmd script),
+    # with the plug-in settings the command left to their defaults spelled out from run.json: a
+    # default that changed since cannot make the rerun differ from the record.
+    assert [j.shell() for j in jobs] == ["plmd navigate --task mron --strategy mcoconav --out runs/nav-mron-mcoconav-plmd-imgrep "
+                                         "--plmd-goal candidate --plmd-belief chain"]
     assert "6 of 10" in jobs[0].note
+
+
+def test_a_recorded_command_keeps_the_plugin_flags_it_gave_and_gains_the_ones_it_left_to_defaults():
+    from plmd_cli.report.records import Assist, explicit_plugin
+
+    assist = Assist(None, None, None, True, False, None, goal="frontier", belief="first-step")
+    typed = ("plmd", "navigate", "--plmd", "--plmd-goal=frontier")
+    assert explicit_plugin(typed, assist) == (*typed, "--plmd-belief", "first-step")
+    full = ("plmd", "navigate", "--plmd", "--plmd-goal", "frontier", "--plmd-belief", "first-step")
+    assert explicit_plugin(full, assist) == full
+    assert explicit_plugin(("plmd", "navigate"), None) == ("plmd", "navigate")  # no plug-in, nothing added
 
 
 # ---- --plan and --run ----------------------------------------------------------------------------
