@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 0.9, 1.0)
 TEMPERED = (0.25, 0.5)  # the model's belief raised to these powers (flatter: a geometric mixture with uniform)
+GEOMETRIC = (0.1, 0.25, 0.5)  # per-piece model^b * uniform^(1 - b)
 
 
 class DecisionLog:
@@ -164,16 +165,48 @@ def score(decisions: list[dict], rules: dict) -> dict:
     return out
 
 
+def choose_geometric(pieces: dict, beta: float) -> int | None:
+    """The piece with the most model^b * uniform^(1 - b) mass (per piece, not per cell) per metre of
+    the control's cost: the control's area weighted by the model's density relative to it."""
+    from plmd_cli.nav.belief import C0_M
+
+    vals = {k: p["model"][0] ** beta * p["uniform"][0] ** (1 - beta) / (p["uniform"][1] + C0_M)
+            for k, p in pieces.items() if p.get("model", (0.0,))[0] > 0 and p.get("uniform", (0.0,))[0] > 0}
+    return max(sorted(vals), key=vals.get) if vals else None
+
+
 def rules() -> dict:
-    """Linear mixtures a * model + (1 - a) * uniform, and the tempered model beliefs."""
+    """Linear mixtures a * model + (1 - a) * uniform, the tempered model beliefs, and geometric
+    mixtures of the two per piece."""
     out = {f"mix a={a:g}": (lambda pieces, a=a: choose(pieces, a)) for a in ALPHAS}
     out |= {f"model^{p:g}": (lambda pieces, p=p: choice_of(pieces, f"model^{p:g}")) for p in TEMPERED}
+    out |= {f"geometric b={b:g}": (lambda pieces, b=b: choose_geometric(pieces, b)) for b in GEOMETRIC}
     return out
+
+
+def discrimination(decisions: list[dict]) -> dict:
+    """How well one number per piece tells a piece with the goal behind it from one without, over
+    every such pair of pieces of one decision (the chance the goal's piece ranks higher, ties half):
+    the control's mass (the unknown area behind the piece), the model's mass, and the model's
+    density relative to the control (model mass / uniform mass: what the model adds to area)."""
+    keys = {"uniform_mass": lambda p: p["uniform"][0], "model_mass": lambda p: p["model"][0],
+            "model_over_uniform": lambda p: p["model"][0] / p["uniform"][0]}
+    wins, pairs = dict.fromkeys(keys, 0.0), 0
+    for d in decisions:
+        live = [p for p in d["pieces"].values() if min(p.get("model", (0,))[0], p.get("uniform", (0,))[0]) > 0]
+        goal = [p for p in live if p.get("truth", (0.0,))[0] > 0]
+        other = [p for p in live if p.get("truth", (0.0,))[0] <= 0]
+        for a in goal:
+            for b in other:
+                pairs += 1
+                for name, f in keys.items():
+                    wins[name] += 1.0 if f(a) > f(b) else 0.5 if f(a) == f(b) else 0.0
+    return {"pairs": pairs} | {name: round(w / pairs, 4) for name, w in wins.items()} if pairs else {"pairs": 0}
 
 
 def summary(decisions: list[dict]) -> dict:
     return {"decisions": len(decisions), "mass_weighted_path_m": mass_weighted_path(decisions),
-            "by_rule": score(decisions, rules())}
+            "goal_piece_ranked_higher": discrimination(decisions), "by_rule": score(decisions, rules())}
 
 
 def main() -> None:
