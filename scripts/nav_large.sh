@@ -38,6 +38,7 @@ declare -A ROW=(
   [mron-mcoconav-uniform]="mron --strategy mcoconav --plmd --plmd-belief uniform"
   [iin-iin]="iin --strategy iin"
   [iin-iin-plmd]="iin --strategy iin --plmd"
+  [iin-iin-plmd-chain]="iin --strategy iin --plmd --plmd-belief chain"
   [iin-iin-plmd-paper]="iin --strategy iin --plmd ${PAPER[*]}"
   [iin-iin-uniform]="iin --strategy iin --plmd --plmd-belief uniform"
   [iin-oracle-map]="iin --strategy oracle-map"
@@ -46,7 +47,7 @@ ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mro
        on-fbe-oneshot on-fbe-plmd-paper mron-mcoconav-uniform on-prior-uniform on-fbe-uniform on-prior-oneshot
        on-fbe-plmd-chain on-prior-plmd-chain mron-mcoconav-plmd-chain
        on-prior-plmd-paper on-prior-plmd-blend mron-mcoconav-plmd-paper
-       iin-iin iin-iin-plmd iin-oracle-map iin-iin-uniform iin-iin-plmd-paper"
+       iin-iin iin-iin-plmd iin-oracle-map iin-iin-plmd-chain iin-iin-uniform iin-iin-plmd-paper"
 for name in ${ROWS:-$ORDER}; do
   set -- ${ROW[$name]}
   task=$1; shift
