@@ -48,6 +48,20 @@ def test_maps_pair_each_model_with_the_reference_by_house(tmp_path, monkeypatch)
     assert nav.notes  # no plug-in runs yet: said, not an empty table
 
 
+def test_psnr_of_a_model_that_draws_no_floor_or_walls_is_marked_and_footnoted(tmp_path, monkeypatch):
+    from plmd_cli.report.tables.variants import MARK_CATEGORIES_ONLY
+
+    monkeypatch.chdir(tmp_path)
+    write_checkpoint(Path("ckpt/plmd"), sha=SHA_DEFAULT)
+    _evaluation(Path("runs/eval-ref"), "ckpt/plmd", SHA_DEFAULT, "plmd", [_pair(i, 11.0, 8.0, True) for i in range(4)])
+    _evaluation(Path("runs/eval-noobs"), "ckpt/no-obstacle", "b" * 64, "no-obstacle", [_pair(i, 11.0, 6.0, True) for i in range(4)])
+    maps, _ = build_report("variants", ReportConfig(runs="runs", checkpoint="ckpt/plmd")).tables
+    ref, noobs = (row.cells for row in maps.rows)
+    assert all(MARK_CATEGORIES_ONLY in noobs[k].marks for k in ("psnr_full", "d_psnr_full", "psnr", "d_psnr"))
+    assert MARK_CATEGORIES_ONLY not in noobs["miou"].marks and not any(MARK_CATEGORIES_ONLY in c.marks for c in ref.values())
+    assert any(n.startswith(MARK_CATEGORIES_ONLY + " the model draws object categories only") for n in maps.notes)
+
+
 def test_navigation_pairs_a_variant_with_the_reference_of_the_same_settings(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     write_checkpoint(Path("ckpt/plmd"), sha=SHA_DEFAULT)
