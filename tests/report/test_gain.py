@@ -59,3 +59,22 @@ def test_the_gain_table_pairs_runs_by_episode(tmp_path, cli):
     assert rows["+ PLMD (chain, candidate)"]["dsr_control"]["value"] is None  # no control with its goal rule
     ch = rows["+ PLMD (chain, candidate)"]
     assert ch["dsr"]["value"] == pytest.approx(-0.1) and ch["gap"]["value"] == pytest.approx(-0.1 / 0.6, abs=1e-5)
+
+
+def test_the_uniform_control_pairs_only_with_runs_of_its_goal_rule_and_schedule(tmp_path):
+    from plmd_cli.report.build import ReportConfig, build_report
+
+    write_checkpoint(tmp_path / "ckpt" / "plmd")
+    runs = tmp_path / "runs"
+    frontier = {"goal": "frontier", "belief": "first-step", "diffuse": [25, 25]}
+    for name, plmd in (("fbe", None), ("fbe-plmd", frontier), ("fbe-uniform", frontier | {"belief": "uniform"}),
+                       ("fbe-plmd-chain", frontier | {"belief": "chain", "diffuse": [100, 50]}),
+                       ("fbe-plmd-late", frontier | {"diffuse": [100, 50]})):
+        folder = write_nav(runs, name, "on", "fbe", plmd=plmd)
+        _set_episodes(folder, [1, 0] * 5 if plmd is None else [1, 1] * 5)
+    (table,) = build_report("gain", ReportConfig(runs=str(runs), checkpoint=str(tmp_path / "ckpt" / "plmd"))).tables
+    rows = {row.labels[1].strip(): row.cells for row in table.rows}
+    assert rows["+ PLMD (first step, frontier)"]["dsr_control"].value == 0.0  # the same schedule as the control
+    # At the chain's default schedule (and at 100,50 with the first step) no control ran: no cell.
+    assert "dsr_control" not in rows["+ PLMD (chain, frontier)"]
+    assert "dsr_control" not in rows["+ PLMD (first step, frontier, @100,50)"]

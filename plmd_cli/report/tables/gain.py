@@ -100,7 +100,7 @@ def gain(ctx) -> Table:
                   "Each assisted row against the same strategy without PLMD on the same episodes (pairs by episode "
                   f"id): dSR and dSPL with a 95 % bootstrap interval over episodes ({BOOTSTRAP:,} resamples), the "
                   "exact McNemar p of SR, the share of the gap to oracle-map closed ((SR - base) / (oracle - base), "
-                  "same episodes), the same differences against the uniform control of the same strategy and goal rule "
+                  "same episodes), the same differences against the uniform control of the same strategy, goal rule and schedule "
                   "(the rule on a belief that knows nothing: what the model adds to the rule), PLMD's share of wall "
                   "time, and the episodes the scenes could not serve.",
                   ("Episodes", "Method"), _columns(), name_labels=2)
@@ -120,10 +120,12 @@ def gain(ctx) -> Table:
                 continue
             table.rows.append(Row((name, STRATEGY_LABELS.get(base.strategy, base.strategy)), _plain(base), rule=first))
             first = False
-            controls = {r.assist.goal: r for r in assisted if r.assist.belief == "uniform"}
+            # A control pairs with the runs of its goal rule and schedule (the chain's default
+            # schedule is later than the first step's: a control at another one is not like with like).
+            controls = {_rule(r): r for r in assisted if r.assist.belief == "uniform"}
             for run in assisted:
                 cells = _paired(run, base, oracle)
-                control = controls.get(run.assist.goal)
+                control = controls.get(_rule(run))
                 if control is not None and control is not run:
                     cells |= _differences(run, control, "_control")
                 table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), cells))
@@ -132,6 +134,12 @@ def gain(ctx) -> Table:
     if not table.rows:
         table.notes.append("no strategy has runs with and without PLMD on the same episodes file yet.")
     return table
+
+
+def _rule(run) -> tuple:
+    """A plug-in run's goal rule and schedule."""
+    a = run.assist
+    return a.goal, tuple(a.diffuse or default_diffuse(a.belief))
 
 
 def _source(run) -> Source:
