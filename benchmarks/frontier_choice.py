@@ -13,7 +13,8 @@ the unknown cells) is then scored without running again: mass and mass-weighted 
 the belief, so a mixture's value per frontier follows from the two.
 
 The model's belief raised to a power below 1 (TEMPERED: flatter, a geometric mixture with the
-uniform) is logged too. Per rule (mix a = 1: the model alone, a = 0: the uniform control):
+uniform) is logged too, and the "house" belief: the control on only the unknown cells the completion
+calls floor or object (what the model says about where the house is, not where the goal is in it). Per rule (mix a = 1: the model alone, a = 0: the uniform control):
 - hit: the chosen frontier has some true goal mass behind it (the goal is reached through it first);
 - match: it is the frontier the truth itself would choose (the most true goal mass per metre);
 - true_mass_share: the share of the truth's goal mass behind the chosen frontier.
@@ -50,7 +51,7 @@ class DecisionLog:
         self.episode = ""
 
     def record(self, assist, robot, pieces, reach, model) -> None:
-        from plmd_cli.labelmap import OBSTACLE, UNKNOWN
+        from plmd_cli.labelmap import CATEGORY_BASE, FREE, OBSTACLE, UNKNOWN
         from plmd_cli.nav.assist import uniform_belief
         from plmd_cli.nav.belief import frontier_values
 
@@ -76,6 +77,12 @@ class DecisionLog:
         if min(totals.values()) <= 0:
             return  # no goal left in unknown space (it is in view): not a frontier question
         beliefs = [("model", model), ("uniform", uniform), ("truth", truth)]
+        # The control restricted to the cells the completion calls floor or an object: the model's
+        # guess of where the house is, without its guess of where the goal is in it.
+        house_p = uniform_p * ((assist.completed == FREE) | (assist.completed >= CATEGORY_BASE))
+        totals["house"] = float(house_p[unknown].sum())
+        if totals["house"] > 0:
+            beliefs.append(("house", frontier_values(pieces, reach, house_p, unknown, blocked, res, min_reach)))
         for power in TEMPERED:
             tempered = np.power(model_p, power)
             totals[f"model^{power:g}"] = float(tempered[unknown].sum())
@@ -181,6 +188,9 @@ def rules() -> dict:
     out = {f"mix a={a:g}": (lambda pieces, a=a: choose(pieces, a)) for a in ALPHAS}
     out |= {f"model^{p:g}": (lambda pieces, p=p: choice_of(pieces, f"model^{p:g}")) for p in TEMPERED}
     out |= {f"geometric b={b:g}": (lambda pieces, b=b: choose_geometric(pieces, b)) for b in GEOMETRIC}
+    # the house belief where the completion left no unknown cell floor or object: the control's pick
+    out["house"] = lambda pieces: choice_of(pieces, "house") if any("house" in p for p in pieces.values()) \
+        else choose(pieces, 0.0)
     return out
 
 
@@ -188,9 +198,11 @@ def discrimination(decisions: list[dict]) -> dict:
     """How well one number per piece tells a piece with the goal behind it from one without, over
     every such pair of pieces of one decision (the chance the goal's piece ranks higher, ties half):
     the control's mass (the unknown area behind the piece), the model's mass, and the model's
-    density relative to the control (model mass / uniform mass: what the model adds to area)."""
+    density relative to the control (model mass / uniform mass: what the model adds to area), and
+    the house belief's mass (the area the completion calls floor or object; 0 in older records)."""
     keys = {"uniform_mass": lambda p: p["uniform"][0], "model_mass": lambda p: p["model"][0],
-            "model_over_uniform": lambda p: p["model"][0] / p["uniform"][0]}
+            "model_over_uniform": lambda p: p["model"][0] / p["uniform"][0],
+            "house_mass": lambda p: p.get("house", (0.0,))[0]}
     wins, pairs = dict.fromkeys(keys, 0.0), 0
     for d in decisions:
         live = [p for p in d["pieces"].values() if min(p.get("model", (0,))[0], p.get("uniform", (0,))[0]) > 0]
