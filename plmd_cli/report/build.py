@@ -12,10 +12,9 @@ from plmd_cli.report.cells import Table
 from plmd_cli.report.checks import provenance_warnings
 from plmd_cli.report.records import MARK_TEXT, Records, load_records
 from plmd_cli.report.select import Context
-from plmd_cli.report.specs import BASE_STRATEGIES, TASKS, ModelSpec
+from plmd_cli.report.specs import BASE_STRATEGIES, CATEGORIES_ONLY_NOTE, MARK_CATEGORIES_ONLY, TASKS, ModelSpec
 from plmd_cli.report.tables import TABLES, build_tables
 from plmd_cli.report.tables.nav import MARK_SAMPLED
-from plmd_cli.report.tables.variants import CATEGORIES_ONLY_NOTE, MARK_CATEGORIES_ONLY
 
 ALL = "all"
 MARK_NOTES = {**MARK_TEXT, MARK_SAMPLED: "the default model sampled with T steps, not a model trained with T",

@@ -7,11 +7,27 @@ schedule"); a spec is that question as a value, so the same spec finds the recor
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from plmd_cli.diffusion.config import VARIANTS
 from plmd_cli.localize.cluster import ClusterWeights
 from plmd_cli.nav.plugin_options import PAPER_BELIEF, PAPER_GOAL
+
+# Marks the PSNR cells of a model whose output cannot be judged by PSNR (a footnote in every format).
+MARK_CATEGORIES_ONLY = "\u00b6"
+CATEGORIES_ONLY_NOTE = ("the model draws object categories only (w/o obstacle map: no chain draws floor or walls), so the "
+                        "cells it did not see stay unknown and PSNR counts each unseen floor and wall cell as wrong: a "
+                        "property of its output, not of its quality; compare it on mIoU and goal hits")
+
+
+def mark_psnr(cell, variant: str | None):
+    """The PSNR cell of a model of `variant`, marked when that model's output holds no floor or walls
+    where the input was unknown (its PSNR then measures that, not the model)."""
+    spec = VARIANTS.get(variant or "")
+    if cell.value is None or spec is None or spec.main == "combined" or spec.guide == "obstacle":
+        return cell
+    return replace(cell, marks=cell.marks + (MARK_CATEGORIES_ONLY,))
+
 
 TASKS = ("on", "iin", "mron")
 TASK_LABELS = {"on": "ON", "iin": "IIN", "mron": "MRON"}

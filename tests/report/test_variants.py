@@ -49,7 +49,7 @@ def test_maps_pair_each_model_with_the_reference_by_house(tmp_path, monkeypatch)
 
 
 def test_psnr_of_a_model_that_draws_no_floor_or_walls_is_marked_and_footnoted(tmp_path, monkeypatch):
-    from plmd_cli.report.tables.variants import MARK_CATEGORIES_ONLY
+    from plmd_cli.report.specs import MARK_CATEGORIES_ONLY
 
     monkeypatch.chdir(tmp_path)
     write_checkpoint(Path("ckpt/plmd"), sha=SHA_DEFAULT)

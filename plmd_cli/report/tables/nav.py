@@ -23,6 +23,7 @@ from plmd_cli.report.specs import (
     AssistSpec,
     ModelSpec,
     NavSpec,
+    mark_psnr,
     weights_key,
     weights_label,
 )
@@ -86,7 +87,7 @@ def main(ctx: Context) -> Table:
 def _with_psnr(ctx: Context, task: str, spec: NavSpec, model: ModelSpec, prefix: str, planned: bool = True) -> dict:
     got = ctx.nav_cells(spec, planned)
     return {prefix + "sr": got["sr"], prefix + "spl": got["spl"],
-            prefix + "psnr": ctx.eval_cell("plmd", PSNR, model)}
+            prefix + "psnr": mark_psnr(ctx.eval_cell("plmd", PSNR, model), model.variant)}
 
 
 def _checkpoint_config(ctx: Context, sha: str) -> dict | None:

@@ -19,14 +19,12 @@ and the exact McNemar p of SR.
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from plmd_cli.diffusion.config import VARIANTS
 from plmd_cli.report.cells import Cell, Column, Row, Source, Table
-from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS, ModelSpec
+from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS, ModelSpec, mark_psnr
 from plmd_cli.report.tables.gain import _paired as _paired_runs, _plain, plugin_label
 from plmd_cli.report.tables.transfer import _diff_cell, _load, _paired, _trials
 
@@ -35,19 +33,6 @@ MAP_METRICS = (  # (column key, record variant, metric, header, digits)
     ("psnr", "plmd_mode", "psnr", "PSNR unknown (mode)", 2),
     ("miou", "plmd_mode", "semantic_miou", "mIoU (mode)", 3),
 )
-
-
-# Marks the PSNR cells of a model whose output cannot be judged by PSNR (a footnote in every format).
-MARK_CATEGORIES_ONLY = "\u00b6"
-CATEGORIES_ONLY_NOTE = ("the model draws object categories only (w/o obstacle map: no chain draws floor or walls), so the "
-                        "cells it did not see stay unknown and PSNR counts each unseen floor and wall cell as wrong: a "
-                        "property of its output, not of its quality; compare it on mIoU and goal hits")
-
-
-def draws_obstacles(variant: str | None) -> bool:
-    """Whether a variant's output holds floor and walls where the input was unknown."""
-    spec = VARIANTS.get(variant or "")
-    return spec is None or spec.main == "combined" or spec.guide == "obstacle"
 
 
 def model_label(model, default_sha: str | None) -> str:
@@ -100,10 +85,9 @@ def _maps(ctx) -> Table:
         name = f"{data} ({len(set(house.values()))} houses)"
         for k, run in enumerate(models):
             cells = _map_cells(per[run.rel], per[reference.rel], ids, house, Source("eval", run.rel), k > 0)
-            if not draws_obstacles(run.models["plmd"].variant):
-                for key in ("psnr_full", "d_psnr_full", "psnr", "d_psnr"):
-                    if key in cells:
-                        cells[key] = replace(cells[key], marks=cells[key].marks + (MARK_CATEGORIES_ONLY,))
+            for key in ("psnr_full", "d_psnr_full", "psnr", "d_psnr"):
+                if key in cells:
+                    cells[key] = mark_psnr(cells[key], run.models["plmd"].variant)
             table.rows.append(Row((name, model_label(run.models["plmd"], ctx.default_sha)), cells, rule=k == 0))
     if not table.rows:
         table.notes.append("no evaluation record of the reference model (--checkpoint) yet.")
