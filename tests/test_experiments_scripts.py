@@ -19,7 +19,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBES = ROOT / "experiments" / "probes"
-PY_PROBES = ("blocked_split", "goal_ceiling", "goal_head_probe", "mode_confusion", "oneshot_probe", "pick_rules",
+PY_PROBES = ("blocked_split", "frontier_classifier", "goal_ceiling", "goal_head_probe", "mode_confusion", "oneshot_probe", "pick_rules",
              "room_head_probe", "tta_probe")
 SH_PROBES = ("ablate_anneal_houses", "ablate_end_share", "ablate_finetune")
 
