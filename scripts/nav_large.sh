@@ -2,7 +2,7 @@
 # The README's navigation-gain table on the large episode set (houses 6000-6039 of the large
 # family, 150-400 m2, goals 10-40 m away and never in the start room): each strategy alone, with
 # the shipped plug-in (first-step belief, frontier values), the same with the chain's belief (at the chain's
-# schedule, 100,50) and with the first step at that schedule (on-prior-plmd-late: belief and schedule apart), with the
+# schedule, 100,50) and with the first step at that schedule (on-*-plmd-late: belief and schedule apart), with the
 # paper's plug-in (chain, goal candidate), with the one-shot baseline's belief, with the uniform control (the frontier rule on a
 # belief that knows nothing: what the rule buys without a model), and oracle-map, all on the same committed
 # episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
@@ -32,6 +32,7 @@ declare -A ROW=(
   [on-fbe-plmd-chain]="on --strategy fbe --plmd --plmd-belief chain"
   [on-prior-plmd-chain]="on --strategy prior --plmd --plmd-belief chain"
   [on-prior-plmd-late]="on --strategy prior --plmd --diffuse 100,50"
+  [on-fbe-plmd-late]="on --strategy fbe --plmd --diffuse 100,50"
   [mron-mcoconav-plmd-chain]="mron --strategy mcoconav --plmd --plmd-belief chain"
   [on-prior-plmd-blend]="on --strategy prior --plmd --plmd-goal blend"
   [mron-mcoconav-plmd-paper]="mron --strategy mcoconav --plmd ${PAPER[*]}"
@@ -47,7 +48,7 @@ declare -A ROW=(
 )
 ORDER="on-fbe on-fbe-plmd on-prior on-prior-plmd on-oracle-map mron-mcoconav mron-mcoconav-plmd mron-oracle-map
        on-fbe-oneshot on-fbe-plmd-paper mron-mcoconav-uniform on-prior-uniform on-fbe-uniform on-prior-oneshot
-       on-fbe-plmd-chain on-prior-plmd-chain mron-mcoconav-plmd-chain on-prior-plmd-late
+       on-fbe-plmd-chain on-prior-plmd-chain mron-mcoconav-plmd-chain on-fbe-plmd-late on-prior-plmd-late
        on-prior-plmd-paper on-prior-plmd-blend mron-mcoconav-plmd-paper
        iin-iin iin-iin-plmd iin-oracle-map iin-iin-plmd-chain iin-iin-uniform iin-iin-plmd-paper"
 for name in ${ROWS:-$ORDER}; do
