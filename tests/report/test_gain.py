@@ -71,10 +71,15 @@ def test_the_uniform_control_pairs_only_with_runs_of_its_goal_rule_and_schedule(
                        ("fbe-plmd-chain", frontier | {"belief": "chain", "diffuse": [100, 50]}),
                        ("fbe-plmd-late", frontier | {"diffuse": [100, 50]})):
         folder = write_nav(runs, name, "on", "fbe", plmd=plmd)
-        _set_episodes(folder, [1, 0] * 5 if plmd is None else [1, 1] * 5)
+        _set_episodes(folder, [1, 0] * 5 if plmd is None or name == "fbe-plmd-late" else [1, 1] * 5)
     (table,) = build_report("gain", ReportConfig(runs=str(runs), checkpoint=str(tmp_path / "ckpt" / "plmd"))).tables
     rows = {row.labels[1].strip(): row.cells for row in table.rows}
     assert rows["+ PLMD (first step, frontier)"]["dsr_control"].value == 0.0  # the same schedule as the control
     # At the chain's default schedule (and at 100,50 with the first step) no control ran: no cell.
     assert "dsr_control" not in rows["+ PLMD (chain, frontier)"]
     assert "dsr_control" not in rows["+ PLMD (first step, frontier, @100,50)"]
+    # Rows that differ only in the belief: the chain against the first step at the same schedule.
+    chain = rows["+ PLMD (chain, frontier)"]
+    assert chain["dsr_first"].value == 0.5 and chain["dsr_first"].n == 10  # 5 wins over the first step at 100,50
+    assert "dsr_first" not in rows["+ PLMD (first step, frontier)"]  # the first step itself
+    assert "dsr_first" not in rows["+ uniform belief (control, frontier)"]

@@ -6,7 +6,8 @@ the difference of SR and SPL over the episodes both ran, with a 95 % bootstrap i
 episodes (BOOTSTRAP resamples, a fixed seed), the exact McNemar p of SR, and the share of the gap
 to `oracle-map` (on the same episodes) that the plug-in closes. Rows that differ only in the
 belief (chain, first step, the one-shot checkpoint) or the goal rule sit side by side, each
-against the same base row. Episodes a scene could not serve are counted, not scored.
+against the same base row, and each is paired with the reference model's first-step run of the same
+goal rule and schedule too. Episodes a scene could not serve are counted, not scored.
 """
 
 from __future__ import annotations
@@ -92,6 +93,7 @@ def _columns() -> list[Column]:
             Column("dsr", "dSR", ("paired",), "diff"), Column("dspl", "dSPL", ("paired",), "diff"),
             Column("p", "McNemar p", ("paired",), "mean", 3), Column("gap", "gap closed", ("paired",), "mean", 2),
             Column("dsr_control", "dSR", ("vs uniform",), "diff"), Column("dspl_control", "dSPL", ("vs uniform",), "diff"),
+            Column("dsr_first", "dSR", ("vs first step",), "diff"), Column("dspl_first", "dSPL", ("vs first step",), "diff"),
             Column("share", "PLMD time", (), "mean", 2), Column("skipped", "skipped", (), "count", 0)]
 
 
@@ -101,7 +103,9 @@ def gain(ctx) -> Table:
                   f"id): dSR and dSPL with a 95 % bootstrap interval over episodes ({BOOTSTRAP:,} resamples), the "
                   "exact McNemar p of SR, the share of the gap to oracle-map closed ((SR - base) / (oracle - base), "
                   "same episodes), the same differences against the uniform control of the same strategy, goal rule and schedule "
-                  "(the rule on a belief that knows nothing: what the model adds to the rule), PLMD's share of wall "
+                  "(the rule on a belief that knows nothing: what the model adds to the rule), the same against the "
+                  "reference model's first-step belief under the same goal rule and schedule (what another belief "
+                  "changes), PLMD's share of wall "
                   "time, and the episodes the scenes could not serve.",
                   ("Episodes", "Method"), _columns(), name_labels=2)
     groups: dict[tuple[str, str], list] = defaultdict(list)
@@ -123,17 +127,30 @@ def gain(ctx) -> Table:
             # A control pairs with the runs of its goal rule and schedule (the chain's default
             # schedule is later than the first step's: a control at another one is not like with like).
             controls = {_rule(r): r for r in assisted if r.assist.belief == "uniform"}
+            # Another belief (the chain, the one-shot model) against the reference model's first
+            # step under the same rule and schedule: the rows that differ only in the belief.
+            firsts = {_rule(r): r for r in assisted if r.assist.belief == "first-step" and _is_reference(r, ctx.default_sha)}
             for run in assisted:
                 cells = _paired(run, base, oracle)
                 control = controls.get(_rule(run))
                 if control is not None and control is not run:
                     cells |= _differences(run, control, "_control")
+                first_step = firsts.get(_rule(run))
+                if first_step is not None and first_step is not run and run.assist.belief != "uniform":
+                    cells |= _differences(run, first_step, "_first")
                 table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), cells))
         if oracle is not None and not first:
             table.rows.append(Row((name, STRATEGY_LABELS[ORACLE]), _plain(oracle)))
     if not table.rows:
         table.notes.append("no strategy has runs with and without PLMD on the same episodes file yet.")
     return table
+
+
+def _is_reference(run, default_sha: str | None) -> bool:
+    """A run of the reference model (--checkpoint) at the plug-in's default settings."""
+    a = run.assist
+    return (a.model.sha256 == default_sha and a.model.variant == "plmd" and a.clustering and not a.image_replacement
+            and (not a.steps or a.steps == a.model.usual_steps))
 
 
 def _rule(run) -> tuple:
