@@ -82,4 +82,6 @@ def test_the_uniform_control_pairs_only_with_runs_of_its_goal_rule_and_schedule(
     chain = rows["+ PLMD (chain, frontier)"]
     assert chain["dsr_first"].value == 0.5 and chain["dsr_first"].n == 10  # 5 wins over the first step at 100,50
     assert "dsr_first" not in rows["+ PLMD (first step, frontier)"]  # the first step itself
+    # The first step at 100,50 against the first step at the default 25,25: only the schedule differs.
+    assert rows["+ PLMD (first step, frontier, @100,50)"]["dsr_first"].value == -0.5
     assert "dsr_first" not in rows["+ uniform belief (control, frontier)"]

@@ -7,7 +7,7 @@ episodes (BOOTSTRAP resamples, a fixed seed), the exact McNemar p of SR, and the
 to `oracle-map` (on the same episodes) that the plug-in closes. Rows that differ only in the
 belief (chain, first step, the one-shot checkpoint) or the goal rule sit side by side, each
 against the same base row, and each is paired with the reference model's first-step run of the same
-goal rule and schedule too. Episodes a scene could not serve are counted, not scored.
+goal rule and schedule too (that run at another schedule: with the default schedule's). Episodes a scene could not serve are counted, not scored.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def gain(ctx) -> Table:
                   "same episodes), the same differences against the uniform control of the same strategy, goal rule and schedule "
                   "(the rule on a belief that knows nothing: what the model adds to the rule), the same against the "
                   "reference model's first-step belief under the same goal rule and schedule (what another belief "
-                  "changes), PLMD's share of wall "
+                  "changes; for that belief at another schedule, against the default schedule), PLMD's share of wall "
                   "time, and the episodes the scenes could not serve.",
                   ("Episodes", "Method"), _columns(), name_labels=2)
     groups: dict[tuple[str, str], list] = defaultdict(list)
@@ -128,7 +128,8 @@ def gain(ctx) -> Table:
             # schedule is later than the first step's: a control at another one is not like with like).
             controls = {_rule(r): r for r in assisted if r.assist.belief == "uniform"}
             # Another belief (the chain, the one-shot model) against the reference model's first
-            # step under the same rule and schedule: the rows that differ only in the belief.
+            # step under the same rule and schedule: the rows that differ only in the belief; the
+            # first step at another schedule against the default schedule: only in the schedule.
             firsts = {_rule(r): r for r in assisted if r.assist.belief == "first-step" and _is_reference(r, ctx.default_sha)}
             for run in assisted:
                 cells = _paired(run, base, oracle)
@@ -136,6 +137,8 @@ def gain(ctx) -> Table:
                 if control is not None and control is not run:
                     cells |= _differences(run, control, "_control")
                 first_step = firsts.get(_rule(run))
+                if first_step is run:  # the first step at another schedule: against the default one
+                    first_step = firsts.get((run.assist.goal, default_diffuse("first-step")))
                 if first_step is not None and first_step is not run and run.assist.belief != "uniform":
                     cells |= _differences(run, first_step, "_first")
                 table.rows.append(Row((name, "  " + plugin_label(run, ctx.default_sha)), cells))
