@@ -13,8 +13,9 @@ the unknown cells) is then scored without running again: mass and mass-weighted 
 the belief, so a mixture's value per frontier follows from the two.
 
 The model's belief raised to a power below 1 (TEMPERED: flatter, a geometric mixture with the
-uniform) is logged too, and the "house" belief: the control on only the unknown cells the completion
-calls floor or object (what the model says about where the house is, not where the goal is in it). Per rule (mix a = 1: the model alone, a = 0: the uniform control):
+uniform) is logged too, and the "house" belief: the control on only the unknown cells the
+completion calls floor or object (what the model says about where the house is, not where the goal
+is in it). Per rule (mix a = 1: the model alone, a = 0: the uniform control):
 - hit: the chosen frontier has some true goal mass behind it (the goal is reached through it first);
 - match: it is the frontier the truth itself would choose (the most true goal mass per metre);
 - true_mass_share: the share of the truth's goal mass behind the chosen frontier.
@@ -197,9 +198,9 @@ def rules() -> dict:
 def discrimination(decisions: list[dict]) -> dict:
     """How well one number per piece tells a piece with the goal behind it from one without, over
     every such pair of pieces of one decision (the chance the goal's piece ranks higher, ties half):
-    the control's mass (the unknown area behind the piece), the model's mass, and the model's
-    density relative to the control (model mass / uniform mass: what the model adds to area), and
-    the house belief's mass (the area the completion calls floor or object; 0 in older records)."""
+    the control's mass (the unknown area behind the piece), the model's mass, the model's density
+    relative to the control (model mass / uniform mass: what the model adds to area), and the
+    house belief's mass (the area the completion calls floor or object; 0 in older records)."""
     keys = {"uniform_mass": lambda p: p["uniform"][0], "model_mass": lambda p: p["model"][0],
             "model_over_uniform": lambda p: p["model"][0] / p["uniform"][0],
             "house_mass": lambda p: p.get("house", (0.0,))[0]}
