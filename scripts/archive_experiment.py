@@ -5,7 +5,8 @@
 
 results/ holds only the records the README's tables read (scripts/publish_results.sh, which
 copies its evaluations through this script too: the tables read their aggregates); a record of an
-experiment goes to experiments/<name>/ through this script instead, so that the folder stays small. Every file of SOURCE is copied except:
+experiment goes to experiments/<name>/ through this script instead, so that the folder stays
+small. Every file of SOURCE is copied except:
 
 - evaluation.json: the per-pair "records" list is dropped, after the per-category goal hits it
   holds are folded into the aggregate (so `plmd report quality|goals --runs experiments/<name>`

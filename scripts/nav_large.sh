@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The README's navigation-gain table on the large episode set (houses 6000-6039 of the large
 # family, 150-400 m2, goals 10-40 m away and never in the start room): each strategy alone, with
-# the shipped plug-in (first-step belief, frontier values), the same with the chain's belief (at the chain's
-# schedule, 100,50) and with the first step at that schedule (on-*-plmd-late: belief and schedule apart), with the
-# paper's plug-in (chain, goal candidate), with the one-shot baseline's belief, with the uniform control (the frontier rule on a
-# belief that knows nothing: what the rule buys without a model), and oracle-map, all on the same committed
-# episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
+# the shipped plug-in (first-step belief, frontier values), the same with the chain's belief (at the
+# chain's schedule, 100,50) and with the first step at that schedule (on-*-plmd-late: belief and
+# schedule apart), with the paper's plug-in (chain, goal candidate), with the one-shot baseline's
+# belief, with the uniform control (the frontier rule on a belief that knows nothing: what the rule
+# buys without a model), and oracle-map, all on the same committed episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
 # first), each resumes where it stopped, and N caps the episodes per row (rerun with a larger N to
 # extend a row: the first N episodes of a file are the N-episode set).
 #   scripts/nav_large.sh              every row

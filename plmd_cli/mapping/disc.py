@@ -14,9 +14,9 @@ import numpy as np
 def dilate(mask: np.ndarray, footprint: np.ndarray) -> np.ndarray:
     """Binary dilation of a bool mask by a symmetric odd-sized footprint, nothing outside the grid.
 
-    The same cells as scipy.ndimage.binary_dilation(mask, structure=footprint), about 15x faster
-    (OpenCV's SIMD morphology; 0.3 ms against 5 ms on a 420 x 380 window with the planner's 9 x 9
-    disc, measured here): the planner dilates its obstacle window at every step.
+    The same cells as scipy.ndimage.binary_dilation(mask, structure=footprint), 15-35x faster
+    (OpenCV's SIMD morphology; on a 420 x 380 window with a 9 x 9 disc, one thread: 0.15 ms against
+    5.6 ms alone, 0.3 against 5 beside two other jobs): the planner dilates its window every step.
     """
     return cv2.dilate(mask.astype(np.uint8), footprint.astype(np.uint8), borderType=cv2.BORDER_CONSTANT,
                       borderValue=0).astype(bool)

@@ -6,8 +6,9 @@ the difference of SR and SPL over the episodes both ran, with a 95 % bootstrap i
 episodes (BOOTSTRAP resamples, a fixed seed), the exact McNemar p of SR, and the share of the gap
 to `oracle-map` (on the same episodes) that the plug-in closes. Rows that differ only in the
 belief (chain, first step, the one-shot checkpoint) or the goal rule sit side by side, each
-against the same base row, and each is paired with the reference model's first-step run of the same
-goal rule and schedule too (that run at another schedule: with the default schedule's). Episodes a scene could not serve are counted, not scored.
+against the same base row, and each is paired with the reference model's first-step run of the
+same goal rule and schedule too (that run at another schedule: with the default schedule's).
+Episodes a scene could not serve are counted, not scored.
 """
 
 from __future__ import annotations
@@ -149,11 +150,16 @@ def gain(ctx) -> Table:
     return table
 
 
+def default_plugin(assist) -> bool:
+    """The plug-in with Table 3's ablations off (clustering on, no image replacement)."""
+    return assist.clustering and not assist.image_replacement
+
+
 def _is_reference(run, default_sha: str | None) -> bool:
-    """A run of the reference model (--checkpoint) at the plug-in's default settings."""
+    """A run of the reference model (--checkpoint) at the plug-in's default settings and steps."""
     a = run.assist
-    return (a.model.sha256 == default_sha and a.model.variant == "plmd" and a.clustering and not a.image_replacement
-            and (not a.steps or a.steps == a.model.usual_steps))
+    return (a.model.sha256 == default_sha and a.model.variant == "plmd" and default_plugin(a)
+            and a.steps in (None, 0, a.model.usual_steps))
 
 
 def _rule(run) -> tuple:

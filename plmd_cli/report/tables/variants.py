@@ -25,7 +25,7 @@ import numpy as np
 
 from plmd_cli.report.cells import Cell, Column, Row, Source, Table
 from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS, ModelSpec, mark_psnr
-from plmd_cli.report.tables.gain import _paired as _paired_runs, _plain, plugin_label
+from plmd_cli.report.tables.gain import _paired as _paired_runs, _plain, default_plugin, plugin_label
 from plmd_cli.report.tables.transfer import _diff_cell, _load, _paired, _trials
 
 MAP_METRICS = (  # (column key, record variant, metric, header, digits)
@@ -130,10 +130,6 @@ def _settings(assist) -> tuple:
     return _schedule(assist) + (assist.clustering, assist.image_replacement)
 
 
-def _default_plugin(assist) -> bool:
-    return assist.clustering and not assist.image_replacement
-
-
 def _nav_columns() -> list[Column]:
     return [Column("sr", "SR", (), "rate"), Column("spl", "SPL", ()),
             Column("dsr", "dSR", ("vs reference",), "diff"), Column("dspl", "dSPL", ("vs reference",), "diff"),
@@ -182,7 +178,7 @@ def _reference_for(run, refs: list):
     same = [r for r in refs if r is not run and _settings(r.assist) == _settings(run.assist)]
     if run.assist.model.sha256 not in {r.assist.model.sha256 for r in refs}:
         return same[0] if same else None
-    if _default_plugin(run.assist):
+    if default_plugin(run.assist):
         return None
-    plain = [r for r in refs if _default_plugin(r.assist) and _schedule(r.assist) == _schedule(run.assist)]
+    plain = [r for r in refs if default_plugin(r.assist) and _schedule(r.assist) == _schedule(run.assist)]
     return plain[0] if plain else None
