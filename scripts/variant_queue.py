@@ -12,6 +12,7 @@ navigation cells its rows fill (the paper's plug-in, 50 episodes of the small ep
     .venv/bin/python scripts/variant_queue.py --dry-run     # the commands a run would execute, in order
     nohup .venv/bin/python scripts/variant_queue.py > /dev/null 2>&1 &   # run it all; kill it any time
     .venv/bin/python scripts/variant_queue.py --only ir-sde --max-jobs 1 # one job of one variant
+    nohup .venv/bin/python scripts/variant_queue.py --workers 2 > /dev/null 2>&1 &  # two jobs at once
 
 Each time it runs it finishes first whatever a kill left half done (a checkpoint with its
 train_state, an evaluation with pairs but no evaluation.json, a navigation run short of its
@@ -126,6 +127,7 @@ SECONDS_PER_STEP = {"guide": 1.10, "main_with_guide": 1.70, "one_network": 1.25}
 MINUTES = {"evaluate": 15, "episodes": 1, "on": 11, "iin": 13, "mron": 22, "runs/data-h60": 9, "runs/data-s120": 17}
 
 DONE, PARTIAL, TODO, BLOCKED = "done", "partial", "to do", "blocked"
+POLL_SECONDS = 2.0  # how often a run with children looks for one that finished
 NAV_KINDS = ("episodes", "navigate")
 
 
@@ -415,13 +417,14 @@ class Stop(Exception):
     pass
 
 
-_child: subprocess.Popen | None = None
+_children: dict[str, subprocess.Popen] = {}  # job name -> its running child
 
 
 def _on_signal(signum, _frame):
-    # Only signal here: the interrupted Popen.wait() holds its lock, so waiting happens in run_job.
-    if _child is not None and _child.poll() is None:
-        _child.terminate()
+    # Only signal here: an interrupted wait holds Popen's lock, so the waiting happens in stop_all.
+    for child in _children.values():
+        if child.poll() is None:
+            child.terminate()
     raise Stop(signal.Signals(signum).name)
 
 
@@ -440,27 +443,39 @@ def log_line(path: Path, text: str) -> None:
         f.write(line + "\n")
 
 
-def run_job(job: Job, threads: int, logs: Path) -> int:
-    global _child
+def start_job(job: Job, threads: int, logs: Path) -> subprocess.Popen:
     argv = with_resume(job)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads), OPENBLAS_NUM_THREADS=str(threads))
     logs.mkdir(parents=True, exist_ok=True)
-    with (logs / f"{job.name}.log").open("a") as out:
+    with (logs / f"{job.name}.log").open("a") as out:  # the child keeps its own copy of the descriptor
         out.write(f"\n==== {time.strftime('%Y-%m-%d %H:%M:%S')} {env_prefix(threads)}{shlex.join(argv)}\n")
         out.flush()
-        _child = subprocess.Popen([sys.executable, "-m", "plmd_cli", *argv[1:]], stdout=out, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, env=env, preexec_fn=_die_with_parent)
+        child = subprocess.Popen([sys.executable, "-m", "plmd_cli", *argv[1:]], stdout=out, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, env=env, preexec_fn=_die_with_parent)
+    _children[job.name] = child
+    return child
+
+
+def stop_all() -> None:
+    """Stopped by a signal: give every child its time to exit (a training writes its snapshot)."""
+    for child in _children.values():
+        if child.poll() is None:
+            child.terminate()
+    for child in _children.values():
         try:
-            return _child.wait()
-        finally:
-            child, _child = _child, None
-            if child.poll() is None:  # stopped by a signal: give the child its time to exit
-                child.terminate()
-                try:
-                    child.wait(timeout=60)
-                except subprocess.TimeoutExpired:
-                    child.kill()
-                    child.wait()
+            child.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+    _children.clear()
+
+
+def startable(todo: list[Job], running: set[str]) -> Job | None:
+    """The first pending job that is not running and whose needs are all done."""
+    for job in todo:
+        if job.name not in running and all(n.state == DONE for n in job.needs):
+            return job
+    return None
 
 
 def check_budget(path: Path, budget: dict, data: str, log: Path) -> None:
@@ -488,9 +503,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data", default=None, help=f"training data (default {BUDGET['data']}, collected when missing)")
     ap.add_argument("--threads", type=int, default=1, help="OMP_NUM_THREADS of every child (default 1)")
     ap.add_argument("--max-jobs", type=int, default=0, help="stop after this many jobs (default: all)")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="jobs at once (default 1); 2 on a 2-core machine: two one-thread jobs share it well, a third slows all")
     ap.add_argument("--budget-override", action="append", default=[], metavar="KEY=VALUE",
                     help="tests and trials only: change the budget (e.g. steps_per_network=2 arch=tiny); recorded in RUNS/budget/budget.json")
     args = ap.parse_args(argv)
+    if args.workers < 1:
+        raise SystemExit("--workers must be 1 or more.")
 
     budget = json.loads(json.dumps(BUDGET))
     for text in args.budget_override:
@@ -532,11 +551,44 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     log_line(log, f"start (pid {os.getpid()}): {shlex.join(sys.argv)}; {budget_line(budget, data)}")
-    ran = 0
+    ran, started, failed = 0, {}, 0  # started: job name -> (job, start time)
     try:
         while True:
+            for name, child in list(_children.items()):  # collect the finished children
+                code = child.poll()
+                if code is None:
+                    continue
+                del _children[name]
+                job, t0 = started.pop(name)
+                minutes = (time.time() - t0) / 60
+                state, detail = job_state(job)
+                if code != 0:
+                    log_line(log, f"failed {job.name}: exit code {code} after {minutes:.1f} min; see {base / 'logs' / (job.name + '.log')}")
+                    failed = failed or code
+                elif state != DONE:
+                    log_line(log, f"stop: {job.name} exited 0 after {minutes:.1f} min but its record is {state} ({detail})")
+                    failed = failed or 1
+                else:
+                    log_line(log, f"done {job.name} in {minutes:.1f} min{' (' + detail + ')' if detail else ''}")
+                    ran += 1
             jobs = select(build_queue(budget, runs, data, args.data is None), only)
-            todo = pending(jobs)
+            todo = [j for j in pending(jobs) if j.name not in started]
+            room = args.workers - len(started)
+            if args.max_jobs:
+                room = min(room, args.max_jobs - ran - len(started))
+            # After a failure or at --max-jobs nothing new starts; the running ones finish.
+            job = startable(todo, set(started)) if room > 0 and not failed else None
+            if job is not None:
+                log_line(log, f"run {job.name} ({job.state}{': ' + job.detail if job.detail else ''}): "
+                         f"{env_prefix(args.threads)}{shlex.join(with_resume(job))}")
+                start_job(job, args.threads, base / "logs")
+                started[job.name] = (job, time.time())
+                continue
+            if started:  # wait for a child (a job that needs a running one waits for it here)
+                time.sleep(POLL_SECONDS)
+                continue
+            if failed:
+                return failed
             if args.max_jobs and ran >= args.max_jobs:
                 log_line(log, f"stop: --max-jobs {args.max_jobs} ran; {len(todo)} job(s) left")
                 return 0
@@ -546,29 +598,13 @@ def main(argv: list[str] | None = None) -> int:
                     log_line(log, f"blocked: {j.name}: {j.detail}")
                 log_line(log, "queue finished" if not blocked else "nothing runnable is left")
                 return 1 if blocked else 0
-            job = todo[0]
-            waiting = [n for n in job.needs if n.state != DONE]
-            if waiting:
-                log_line(log, f"stop: {job.name} needs {', '.join(n.name for n in waiting)} ({waiting[0].state}: {waiting[0].detail})")
-                return 1
-            t0 = time.time()
-            log_line(log, f"run {job.name} ({job.state}{': ' + job.detail if job.detail else ''}): "
-                     f"{env_prefix(args.threads)}{shlex.join(with_resume(job))}")
-            code = run_job(job, args.threads, base / "logs")
-            minutes = (time.time() - t0) / 60
-            state, detail = job_state(job)
-            if code != 0:
-                log_line(log, f"failed {job.name}: exit code {code} after {minutes:.1f} min; see {base / 'logs' / (job.name + '.log')}")
-                return code
-            if state != DONE:
-                log_line(log, f"stop: {job.name} exited 0 after {minutes:.1f} min but its record is {state} ({detail})")
-                return 1
-            log_line(log, f"done {job.name} in {minutes:.1f} min{' (' + detail + ')' if detail else ''}")
-            ran += 1
+            waiting = [n for n in todo[0].needs if n.state != DONE]
+            log_line(log, f"stop: {todo[0].name} needs {', '.join(n.name for n in waiting)} ({waiting[0].state}: {waiting[0].detail})")
+            return 1
     except Stop as e:
+        stop_all()
         log_line(log, f"stopped by {e}; rerun to resume")
         return 143
-
 
 if __name__ == "__main__":
     sys.exit(main())

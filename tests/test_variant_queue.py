@@ -188,6 +188,23 @@ def test_a_real_toy_checkpoint_is_resumed_to_the_budget_and_then_skipped(q, tmp_
     assert "# next: plmd-budget-evaluate" in listing
 
 
+def test_two_workers_run_two_independent_jobs_at_once_and_hold_back_what_needs_a_running_one(q, tmp_path):
+    from tests.report.toydata import write_toy_dataset
+
+    data = str(write_toy_dataset(tmp_path / "data"))
+    runs = tmp_path / "runs"
+    overrides = ["one_network_steps=2", "arch=tiny", "eval_limit=1", "val-every=100"]
+    queue = [sys.executable, str(SCRIPT), "--runs", str(runs), "--data", data, "--only", "ir-sde,no-obstacle",
+             *[x for o in overrides for x in ("--budget-override", o)], "--workers", "2", "--max-jobs", "2"]
+    done = subprocess.run(queue, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    events = [line.split(" ", 2)[2].split(" (")[0].split(" in ")[0]
+              for line in (runs / "budget/queue.log").read_text().splitlines() if " run " in line or " done " in line]
+    # ir-sde's evaluation needs its running training, so the second worker takes no-obstacle's.
+    assert events[:2] == ["run ir-sde-train", "run no-obstacle-train"]
+    assert sorted(events[2:]) == ["done ir-sde-train", "done no-obstacle-train"]
+
+
 # ---- the report: every cell the queue fills, and nothing else to plan ---------------------------------
 
 
