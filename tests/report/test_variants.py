@@ -78,7 +78,7 @@ def test_navigation_pairs_a_variant_with_the_reference_of_the_same_settings(tmp_
     _, nav = build_report("variants", ReportConfig(runs="runs", checkpoint="ckpt/plmd")).tables
     labels = [row.labels[1] for row in nav.rows]
     # the base row, then what is compared with it; the frontier-rule run has no partner: not shown
-    assert labels == ["PLMD (chain, candidate) [reference]", "  ir-sde ir-sde (chain, candidate)",
+    assert labels == ["PLMD (chain, candidate) [reference]", "  ir-sde (chain, candidate)",
                       "  PLMD (chain, candidate, no clustering) [reference]"]
     base, irsde, nocluster = (row.cells for row in nav.rows)
     assert "dsr" not in base and base["sr"].value == pytest.approx(0.7)
