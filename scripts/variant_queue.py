@@ -120,11 +120,11 @@ ITEMS: tuple = (
      + [(t, ["--image-replacement"], "-imgrep") for t in ("on", "mron")]),  # the paper ran none on IIN
 )
 # Minutes per job, for --list (one thread on this machine): training from the step times above;
-# evaluate ~15 min (HISTORY.md, "evaluate 15 min"); navigation 50 episodes with PLMD at 25 steps from
-# results/nav's episode wall times plus ~10 % for building scenes: ON prior 7.6-12.7 min, IIN 11.7,
-# MRON 19.8; collect 6 / 12 min on two workers, x1.4 on one (benchmarks: 96 vs 132 pairs/min).
+# evaluate ~15 min (HISTORY.md, "evaluate 15 min"); navigation, 50 episodes with the paper's plug-in,
+# as this queue ran them on 2026-12-25 (--workers 2, AMD EPYC Zen 5, queue.log): ON prior 3.6-4.6 min,
+# IIN 6.5-7.6, MRON 10.6-12.2; collect 6 / 12 min on two workers, x1.4 on one (benchmarks: 96 vs 132 pairs/min).
 SECONDS_PER_STEP = {"guide": 1.10, "main_with_guide": 1.70, "one_network": 1.25}
-MINUTES = {"evaluate": 15, "episodes": 1, "on": 11, "iin": 13, "mron": 22, "runs/data-h60": 9, "runs/data-s120": 17}
+MINUTES = {"evaluate": 15, "episodes": 1, "on": 5, "iin": 8, "mron": 12, "runs/data-h60": 9, "runs/data-s120": 17}
 
 DONE, PARTIAL, TODO, BLOCKED = "done", "partial", "to do", "blocked"
 POLL_SECONDS = 2.0  # how often a run with children looks for one that finished

@@ -181,9 +181,10 @@ def resolve_checkpoint(path: str | None, sha: str | None, recorded: dict | None,
     """The model a record used: from its folder when that still holds the same weights, else from
     a folder under a root's checkpoints/ that holds them (a run's folder copied there to ship)."""
     recorded = recorded or {}
-    rec_T = recorded.get("T")
+    rec_T, rec_steps = recorded.get("T"), recorded.get("default_steps")
+    # (default_steps too: without it a run at the model's usual 25 steps would read as "25 of T=100")
     from_record = ModelId(recorded.get("variant"), recorded.get("fusion"), int(rec_T) if isinstance(rec_T, int) else None,
-                          sha, path)
+                          sha, path, default_steps=rec_steps if isinstance(rec_steps, int) and rec_steps > 0 else None)
     folder = _folder_model(path, roots) if path else None
     if folder is not None and not (sha and folder.sha256 and sha != folder.sha256):
         return folder if folder.sha256 else replace(folder, sha256=sha)

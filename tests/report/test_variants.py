@@ -123,3 +123,16 @@ def test_a_slimmed_record_gives_the_same_variants_table(tmp_path, monkeypatch):
 
     full = cells("full")
     assert len(full) == 2 and cells("slim") == full
+
+
+def test_a_run_whose_checkpoint_folder_is_gone_still_fills_the_ablation_row_at_its_usual_steps(tmp_path, monkeypatch):
+    # A fresh clone of experiments/variants: the runs' checkpoint folders (runs/budget/ckpt/...) are
+    # not there, only the reference's config.json; the run's own record says what it used.
+    monkeypatch.chdir(tmp_path)
+    write_checkpoint(Path("ckpt/plmd"), sha=SHA_DEFAULT, default_steps=25)
+    recorded = {"variant": "plmd", "fusion": "spade", "T": 100, "default_steps": 25}
+    write_nav(Path("runs"), "on-prior-plmd", "on", "prior",
+              plmd={"checkpoint": "gone/plmd", "steps": 25, "model": recorded, "goal": "candidate", "belief": "chain"})
+    [table] = build_report("ablations", ReportConfig(runs="runs", checkpoint="ckpt/plmd")).tables
+    plmd = next(row.cells for row in table.rows if row.labels == ("PLMD",))
+    assert plmd["on_sr"].n == 10  # at T=100 steps it would be another setting: "--"
