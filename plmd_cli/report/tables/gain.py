@@ -60,7 +60,8 @@ def plugin_label(run, default_sha: str | None = None) -> str:
     model = "one-shot" if variant == "oneshot" else ("PLMD" if variant == "plmd" else variant)
     folder = Path(a.model.path or "").name
     shipped = a.model.sha256 == default_sha if variant != "oneshot" else folder == SHIPPED_ONESHOT
-    if folder and not shipped and folder != model:  # (a folder named for its variant: said once)
+    # A folder named for what the label says anyway (its variant, its fusion) is not repeated.
+    if folder and not shipped and folder not in (model, f"fusion-{a.model.fusion}"):
         model += f" {folder}"
     belief = "one call" if variant == "oneshot" else ("first step" if a.belief == "first-step" else "chain")
     if a.belief == "uniform":  # the control: no model was called
