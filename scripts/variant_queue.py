@@ -471,9 +471,10 @@ def stop_all() -> None:
 
 
 def startable(todo: list[Job], running: set[str]) -> Job | None:
-    """The first pending job that is not running and whose needs are all done."""
+    """The first pending job that is not running and whose needs are all done and exited (a
+    training's record reads done a moment before its process has written its last file)."""
     for job in todo:
-        if job.name not in running and all(n.state == DONE for n in job.needs):
+        if job.name not in running and all(n.state == DONE and n.name not in running for n in job.needs):
             return job
     return None
 
