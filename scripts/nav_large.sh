@@ -5,9 +5,10 @@
 # chain's schedule, 100,50) and with the first step at that schedule (on-*-plmd-late: belief and
 # schedule apart), with the paper's plug-in (chain, goal candidate), with the one-shot baseline's
 # belief, with the uniform control (the frontier rule on a belief that knows nothing: what the rule
-# buys without a model), and oracle-map, all on the same committed episode files; then `plmd report gain`. Rows run in the order below (the ones the README needs
-# first), each resumes where it stopped, and N caps the episodes per row (rerun with a larger N to
-# extend a row: the first N episodes of a file are the N-episode set).
+# buys without a model), and oracle-map, all on the same committed episode files; then `plmd report
+# gain`. Rows run in the order below (the ones the README needs first), each resumes where it
+# stopped, and N caps the episodes per row (rerun with a larger N to extend a row: the first N
+# episodes of a file are the N-episode set).
 #   scripts/nav_large.sh              every row
 #   ROWS="on-fbe on-fbe-plmd" scripts/nav_large.sh    only these rows
 set -euo pipefail

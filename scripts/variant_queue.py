@@ -3,7 +3,7 @@
 
 Every model row of `plmd report diffusion | ablations | network` needs a checkpoint of its own,
 and ~90 minutes of training each on this project's 2-core CPU. This queue trains them one after
-another on ONE reduced budget (BUDGET below, the only place it is written), together with a PLMD
+another (--workers at a time) on ONE reduced budget (BUDGET below, the only place it is written), together with a PLMD
 reference trained on exactly that budget ("plmd-budget"), so that every row is compared like with
 like; then it evaluates each checkpoint on the 12 held-out houses (all val pairs) and runs the
 navigation cells its rows fill (the paper's plug-in, 50 episodes of the small episode set).
@@ -417,14 +417,21 @@ class Stop(Exception):
     pass
 
 
-_children: dict[str, subprocess.Popen] = {}  # job name -> its running child
+@dataclass
+class Running:
+    job: Job
+    child: subprocess.Popen
+    t0: float  # time.time() at its start
+
+
+_running: dict[str, Running] = {}  # job name -> the job in progress (the signal handler stops them)
 
 
 def _on_signal(signum, _frame):
     # Only signal here: an interrupted wait holds Popen's lock, so the waiting happens in stop_all.
-    for child in _children.values():
-        if child.poll() is None:
-            child.terminate()
+    for r in _running.values():
+        if r.child.poll() is None:
+            r.child.terminate()
     raise Stop(signal.Signals(signum).name)
 
 
@@ -443,7 +450,7 @@ def log_line(path: Path, text: str) -> None:
         f.write(line + "\n")
 
 
-def start_job(job: Job, threads: int, logs: Path) -> subprocess.Popen:
+def start_job(job: Job, threads: int, logs: Path) -> None:
     argv = with_resume(job)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads), OPENBLAS_NUM_THREADS=str(threads))
     logs.mkdir(parents=True, exist_ok=True)
@@ -452,22 +459,21 @@ def start_job(job: Job, threads: int, logs: Path) -> subprocess.Popen:
         out.flush()
         child = subprocess.Popen([sys.executable, "-m", "plmd_cli", *argv[1:]], stdout=out, stderr=subprocess.STDOUT,
                                  stdin=subprocess.DEVNULL, env=env, preexec_fn=_die_with_parent)
-    _children[job.name] = child
-    return child
+    _running[job.name] = Running(job, child, time.time())
 
 
 def stop_all() -> None:
     """Stopped by a signal: give every child its time to exit (a training writes its snapshot)."""
-    for child in _children.values():
-        if child.poll() is None:
-            child.terminate()
-    for child in _children.values():
+    for r in _running.values():
+        if r.child.poll() is None:
+            r.child.terminate()
+    for r in _running.values():
         try:
-            child.wait(timeout=60)
+            r.child.wait(timeout=60)
         except subprocess.TimeoutExpired:
-            child.kill()
-            child.wait()
-    _children.clear()
+            r.child.kill()
+            r.child.wait()
+    _running.clear()
 
 
 def startable(todo: list[Job], running: set[str]) -> Job | None:
@@ -552,16 +558,15 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     log_line(log, f"start (pid {os.getpid()}): {shlex.join(sys.argv)}; {budget_line(budget, data)}")
-    ran, started, failed = 0, {}, 0  # started: job name -> (job, start time)
+    ran, failed = 0, 0
     try:
         while True:
-            for name, child in list(_children.items()):  # collect the finished children
-                code = child.poll()
+            for name, r in list(_running.items()):  # collect the finished children
+                code = r.child.poll()
                 if code is None:
                     continue
-                del _children[name]
-                job, t0 = started.pop(name)
-                minutes = (time.time() - t0) / 60
+                del _running[name]
+                job, minutes = r.job, (time.time() - r.t0) / 60
                 state, detail = job_state(job)
                 if code != 0:
                     log_line(log, f"failed {job.name}: exit code {code} after {minutes:.1f} min; see {base / 'logs' / (job.name + '.log')}")
@@ -573,19 +578,18 @@ def main(argv: list[str] | None = None) -> int:
                     log_line(log, f"done {job.name} in {minutes:.1f} min{' (' + detail + ')' if detail else ''}")
                     ran += 1
             jobs = select(build_queue(budget, runs, data, args.data is None), only)
-            todo = [j for j in pending(jobs) if j.name not in started]
-            room = args.workers - len(started)
+            todo = [j for j in pending(jobs) if j.name not in _running]
+            room = args.workers - len(_running)
             if args.max_jobs:
-                room = min(room, args.max_jobs - ran - len(started))
+                room = min(room, args.max_jobs - ran - len(_running))
             # After a failure or at --max-jobs nothing new starts; the running ones finish.
-            job = startable(todo, set(started)) if room > 0 and not failed else None
+            job = startable(todo, set(_running)) if room > 0 and not failed else None
             if job is not None:
                 log_line(log, f"run {job.name} ({job.state}{': ' + job.detail if job.detail else ''}): "
                          f"{env_prefix(args.threads)}{shlex.join(with_resume(job))}")
                 start_job(job, args.threads, base / "logs")
-                started[job.name] = (job, time.time())
                 continue
-            if started:  # wait for a child (a job that needs a running one waits for it here)
+            if _running:  # wait for a child (a job that needs a running one waits for it here)
                 time.sleep(POLL_SECONDS)
                 continue
             if failed:

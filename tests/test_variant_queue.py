@@ -205,6 +205,13 @@ def test_two_workers_run_two_independent_jobs_at_once_and_hold_back_what_needs_a
     assert sorted(events[2:]) == ["done ir-sde-train", "done no-obstacle-train"]
 
 
+def test_a_job_waits_until_what_it_needs_has_exited_even_when_its_record_reads_done(q):
+    train = q.Job("x", "train", Path("ckpt/x"), ["plmd", "train"], 1, state=q.DONE)
+    evaluate = q.Job("x", "evaluate", Path("eval-x"), ["plmd", "evaluate"], 1, needs=[train])
+    assert q.startable([evaluate], running={train.name}) is None  # its process still writes files
+    assert q.startable([evaluate], running=set()) is evaluate
+
+
 # ---- the report: every cell the queue fills, and nothing else to plan ---------------------------------
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from plmd_cli.nav.plugin_options import default_diffuse
 from plmd_cli.report.cells import Cell, Column, Row, Source, Table, mean_cell, rate_cell
-from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS
+from plmd_cli.report.specs import STRATEGY_LABELS, TASK_LABELS, TASKS, ModelSpec
 
 BOOTSTRAP = 10_000
 ORACLE = "oracle-map"
@@ -60,8 +60,9 @@ def plugin_label(run, default_sha: str | None = None) -> str:
     model = "one-shot" if variant == "oneshot" else ("PLMD" if variant == "plmd" else variant)
     folder = Path(a.model.path or "").name
     shipped = a.model.sha256 == default_sha if variant != "oneshot" else folder == SHIPPED_ONESHOT
-    # A folder named for what the label says anyway (its variant, its fusion) is not repeated.
-    if folder and not shipped and folder not in (model, f"fusion-{a.model.fusion}"):
+    # A folder named as the queue names it (ModelSpec.name: "ir-sde", "fusion-cnn") says nothing new.
+    named = ModelSpec(variant, a.model.fusion or "spade", a.model.T or 100).name(ModelSpec())
+    if folder and not shipped and folder != named:
         model += f" {folder}"
     belief = "one call" if variant == "oneshot" else ("first step" if a.belief == "first-step" else "chain")
     if a.belief == "uniform":  # the control: no model was called
